@@ -1,0 +1,21 @@
+from django.urls import path
+from django.views.generic import RedirectView
+
+from dashboard import views
+
+urlpatterns = [
+    path("", RedirectView.as_view(pattern_name="dashboard-wards"), name="dashboard-home"),
+    path("wards/", views.ward_list, name="dashboard-wards"),
+    path("wards/<int:pk>/", views.ward_detail, name="dashboard-ward"),
+    path("patients/", views.patient_list, name="dashboard-patients"),
+    path("patients/new/", views.patient_create, name="dashboard-patient-new"),
+    path("patients/<int:pk>/", views.patient_detail, name="dashboard-patient"),
+    path("patients/<int:pk>/edit/", views.patient_edit, name="dashboard-patient-edit"),
+    path("robots/", views.robot_list, name="dashboard-robots"),
+    path("robots/<int:pk>/token/", views.robot_token_new, name="dashboard-robot-token-new"),
+    path(
+        "robots/<int:pk>/token/revoke/",
+        views.robot_token_revoke,
+        name="dashboard-robot-token-revoke",
+    ),
+]

@@ -1,0 +1,33 @@
+"""The Celery application: workers run perception, cognition and the rest.
+
+Queues: ``perception`` (face, voice and head models; give it GPU hosts), ``cognition``
+(fuzzy inference and appraisal) and ``default`` (everything else). A task is routed by
+its explicit name, so a worker started with ``-Q perception`` takes perception alone.
+"""
+
+import os
+
+from celery import Celery
+from kombu import Queue
+
+os.environ.setdefault("DJANGO_SETTINGS_MODULE", "rna_site.settings")
+
+QUEUES = ("perception", "cognition", "default")
+TASK_ROUTES = {
+    "robot.perception.*": {"queue": "perception"},
+    "robot.cognition.*": {"queue": "cognition"},
+}
+
+
+def create_app(name: str = "rna") -> Celery:
+    """A Celery app configured from the Django settings (``CELERY_*``) with RNA's queues."""
+    app = Celery(name, set_as_current=name == "rna")
+    app.config_from_object("django.conf:settings", namespace="CELERY")
+    app.conf.task_queues = [Queue(queue) for queue in QUEUES]
+    app.conf.task_default_queue = "default"
+    app.conf.task_routes = TASK_ROUTES
+    app.autodiscover_tasks()
+    return app
+
+
+app = create_app()

@@ -1,0 +1,83 @@
+"""Hand a Celery task its work once the records it reads are committed.
+
+With Redis the task goes to the workers. In-process (the embedded default) it runs on
+one thread of its own, in order like a worker with concurrency 1, awaited by the
+server's event loop: not on the loop, which would freeze every socket, and not on the
+thread that Channels shares with all consumers' database calls, which would stall them.
+Only this module knows the mode; the task code is the same under a real worker.
+"""
+
+import asyncio
+import logging
+from concurrent.futures import ThreadPoolExecutor
+
+from channels.db import DatabaseSyncToAsync
+from django.conf import settings
+from django.db import transaction
+
+logger = logging.getLogger(__name__)
+
+_task_thread = ThreadPoolExecutor(max_workers=1, thread_name_prefix="rna-task")
+_server_loop: asyncio.AbstractEventLoop | None = None
+# The loop keeps only weak references to its tasks; these keep running tasks alive.
+_running: set[asyncio.Task] = set()
+
+
+def bind_server_loop(loop: asyncio.AbstractEventLoop | None) -> None:
+    """Name the event loop that in-process tasks report back to (the ASGI server's)."""
+    global _server_loop
+    _server_loop = loop
+
+
+class ServerLoopMiddleware:
+    """ASGI wrapper that remembers the server's event loop for in-process tasks."""
+
+    def __init__(self, app):
+        self.app = app
+
+    async def __call__(self, scope, receive, send):
+        if _server_loop is None:
+            bind_server_loop(asyncio.get_running_loop())
+        return await self.app(scope, receive, send)
+
+
+def enqueue(task, *args) -> None:
+    """Run ``task(*args)`` after the current transaction commits (at once outside one)."""
+    transaction.on_commit(lambda: _send(task, args))
+
+
+def _send(task, args: tuple) -> None:
+    if not settings.TASKS_IN_PROCESS:
+        task.apply_async(args=args)
+        return
+    loop = _server_loop
+    if loop is None or loop.is_closed() or not loop.is_running():
+        # No server here (a management command, a shell): run it now, in this thread.
+        _run_in_process(task, args)
+    else:
+        # enqueue runs in sync code (Django refuses on_commit on the loop), so hop to it.
+        loop.call_soon_threadsafe(_start_on_loop, loop, task, args)
+
+
+def _start_on_loop(loop: asyncio.AbstractEventLoop, task, args: tuple) -> None:
+    running = loop.create_task(_await_in_process(task, args))
+    _running.add(running)
+    running.add_done_callback(_running.discard)
+
+
+async def _await_in_process(task, args: tuple) -> None:
+    run = DatabaseSyncToAsync(_run_in_process, thread_sensitive=False, executor=_task_thread)
+    await run(task, args)
+
+
+def _run_in_process(task, args: tuple):
+    result = task.apply(args=args)
+    if result.failed():
+        logger.error(
+            "task %s%r failed in process: %r",
+            task.name,
+            args,
+            result.result,
+            extra={"task": task.name},
+        )
+    return result

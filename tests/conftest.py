@@ -1,0 +1,98 @@
+"""Shared personas and the real servers the integration tests talk to.
+
+Tests marked ``services`` need PostgreSQL and Redis. On a laptop without them they skip;
+with RNA_REQUIRE_SERVICES=1 (CI) a missing server fails them instead.
+"""
+
+import os
+from urllib.parse import urlsplit, urlunsplit
+
+import pytest
+import redis
+from django.contrib.auth import get_user_model
+
+from dashboard.roles import ADMIN, EXPERT, NURSE, assign_role
+from rna_site.settings import redis_channel_layers
+from robot.models import Patient, Robot, Ward
+
+TEST_REDIS_DB = 15
+PASSWORD = "correct-horse-battery-staple"
+
+
+def _service_missing(reason: str):
+    if os.environ.get("RNA_REQUIRE_SERVICES") == "1":
+        pytest.fail(f"{reason} (RNA_REQUIRE_SERVICES=1: CI needs the real servers)")
+    pytest.skip(reason)
+
+
+@pytest.fixture
+def redis_url():
+    """The tests' own Redis database on the server REDIS_URL names, flushed around each test."""
+    parts = urlsplit(os.environ.get("REDIS_URL") or "redis://127.0.0.1:6379")
+    url = urlunsplit((parts.scheme, parts.netloc, f"/{TEST_REDIS_DB}", "", ""))
+    client = redis.Redis.from_url(url, socket_connect_timeout=1)
+    try:
+        client.ping()
+    except redis.RedisError as error:
+        _service_missing(f"Redis is not answering at {url}: {error}")
+    client.flushdb()
+    yield url
+    client.flushdb()
+    client.close()
+
+
+@pytest.fixture
+def redis_channel_layer(settings, redis_url):
+    """The channel layer exactly as settings build it for REDIS_URL, on the tests' database."""
+    settings.CHANNEL_LAYERS = redis_channel_layers(redis_url)
+    return redis_url
+
+
+def _user(username: str, role: str | None):
+    user = get_user_model().objects.create_user(username=username, password=PASSWORD)
+    if role:
+        assign_role(user, role)
+    return user
+
+
+@pytest.fixture
+def nurse(db):
+    return _user("nina", NURSE)
+
+
+@pytest.fixture
+def expert(db):
+    return _user("ezra", EXPERT)
+
+
+@pytest.fixture
+def admin(db):
+    return _user("ada", ADMIN)
+
+
+@pytest.fixture
+def nobody(db):
+    """Signed in, but given no role yet."""
+    return _user("noel", None)
+
+
+@pytest.fixture
+def ward(db):
+    return Ward.objects.create(name="Ward 3", description="Geriatrics")
+
+
+@pytest.fixture
+def robot(ward):
+    return Robot.objects.create(name="R1", serial="D2-0001", ward=ward)
+
+
+@pytest.fixture
+def patient(ward, robot):
+    return Patient.objects.create(
+        hospital_id="MRN-1001",
+        full_name="Margaret Ellis",
+        date_of_birth="1941-03-14",
+        ward=ward,
+        room="12",
+        assigned_robot=robot,
+    )
