@@ -19,6 +19,16 @@ TEST_REDIS_DB = 15
 PASSWORD = "correct-horse-battery-staple"
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _no_persistent_connections(django_db_setup, django_db_blocker):
+    # Async tests reach the database from Channels' and the task queue's threads; kept
+    # connections there would hold the PostgreSQL test database open at teardown.
+    from django.db import connections
+
+    for connection in connections.all():
+        connection.settings_dict["CONN_MAX_AGE"] = 0
+
+
 def _service_missing(reason: str):
     if os.environ.get("RNA_REQUIRE_SERVICES") == "1":
         pytest.fail(f"{reason} (RNA_REQUIRE_SERVICES=1: CI needs the real servers)")
