@@ -1,0 +1,145 @@
+"""fkbs — RNA's fuzzy knowledge-based system, as a plain Python + numpy library (no Django).
+
+Build an engine from a file or in code, then evaluate it as often as you like::
+
+    import fkbs
+
+    engine = fkbs.load("rules/rna_baseline.fcl")          # .fcl or .fis
+    result = engine.evaluate({"emotion": -0.7, "sound": 40, "head": 25}, trace=True)
+    result.outputs        # {"nurse_call": 0.81..., "record": ..., "expression": ...}
+    result.defaulted      # outputs no rule concluded on (they hold their variable's default)
+    result.memberships    # input -> term -> degree          (trace=True)
+    result.strengths      # firing strength of each rule     (trace=True)
+    result.aggregated     # output -> (x, y) aggregated set  (trace=True)
+
+    batch = engine.evaluate_batch({"emotion": e, "sound": s, "head": h})   # dict of arrays
+    batch["nurse_call"], batch.defaulted["nurse_call"]
+
+In code::
+
+    from fkbs import Engine, InputVariable, OutputVariable, Trapezoid, Triangle
+
+    emotion = InputVariable("emotion", -1, 1, [Trapezoid("negative", -1, -1, -0.6, 0), ...])
+    engine = Engine([emotion, ...], [nurse_call, ...], ["IF emotion IS negative THEN nurse_call IS
+    yes"])
+
+Files: `load(path)`, `loads_fcl(text)` / `dumps_fcl(engine)`, `loads_fis(text)` /
+`dumps_fis(engine)`, `dump(engine, path)`. Lint: `fkbs.check.lint(engine)`. CLI: `python -m fkbs
+evaluate|check|convert|bench`.
+
+Semantics in brief: Mamdani or Takagi-Sugeno; inputs are clipped to their range; NaN, missing or
+unknown inputs raise `InputError`; an output no rule concludes on takes its `default` and is listed
+in `defaulted` (never an exception). Centroid, bisector and the maxima defuzzifiers are exact for
+piecewise-linear output terms with min/product implication and max/sum aggregation; otherwise (or
+with `resolution=N`) they are computed on N evenly spaced points as MATLAB does (default 10001).
+Errors are `FKBSError` subclasses: `RuleSyntaxError` (line, column, valid names),
+`TermParameterError`, `FileFormatError` (line), `DefinitionError`, `InputError`, `ExportError`. See
+fkbs/README.md.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .engine import BatchResult, Engine, Result
+from .errors import (
+    DefinitionError,
+    ExportError,
+    FileFormatError,
+    FKBSError,
+    InputError,
+    RuleSyntaxError,
+    TermParameterError,
+)
+from .fcl import dumps_fcl, loads_fcl
+from .fis import dumps_fis, loads_fis
+from .rules import Rule, parse_rule
+from .terms import (
+    Bell,
+    Constant,
+    DSigmoid,
+    Gauss2,
+    Gaussian,
+    Linear,
+    PiecewiseLinear,
+    PiShape,
+    PSigmoid,
+    Rectangle,
+    Sigmoid,
+    Singleton,
+    SShape,
+    Term,
+    Trapezoid,
+    Triangle,
+    ZShape,
+)
+from .variables import InputVariable, OutputVariable
+
+
+def _format(path: Path) -> str:
+    suffix = path.suffix.lower()
+    if suffix not in (".fcl", ".fis"):
+        raise FileFormatError(f"unknown file type {path.suffix!r}: use .fcl or .fis", 0, str(path))
+    return suffix
+
+
+def load(path: str | Path, *, errors: list | None = None) -> Engine:
+    """Load an engine from a `.fcl` or `.fis` file."""
+    path = Path(path)
+    suffix = _format(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise FileFormatError(f"cannot read file: {exc.strerror or exc}", 0, str(path)) from None
+    except UnicodeDecodeError:
+        raise FileFormatError("file is not UTF-8 text", 0, str(path)) from None
+    loader = loads_fcl if suffix == ".fcl" else loads_fis
+    return loader(text, path=str(path), errors=errors)
+
+
+def dump(engine: Engine, path: str | Path) -> None:
+    """Write `engine` to a `.fcl` or `.fis` file (chosen by the suffix)."""
+    path = Path(path)
+    text = dumps_fcl(engine) if _format(path) == ".fcl" else dumps_fis(engine)
+    path.write_text(text, encoding="utf-8")
+
+
+__all__ = [
+    "BatchResult",
+    "Bell",
+    "Constant",
+    "DSigmoid",
+    "DefinitionError",
+    "Engine",
+    "ExportError",
+    "FKBSError",
+    "FileFormatError",
+    "Gauss2",
+    "Gaussian",
+    "InputError",
+    "InputVariable",
+    "Linear",
+    "OutputVariable",
+    "PSigmoid",
+    "PiShape",
+    "PiecewiseLinear",
+    "Rectangle",
+    "Result",
+    "Rule",
+    "RuleSyntaxError",
+    "SShape",
+    "Sigmoid",
+    "Singleton",
+    "Term",
+    "TermParameterError",
+    "Trapezoid",
+    "Triangle",
+    "ZShape",
+    "dump",
+    "dumps_fcl",
+    "dumps_fis",
+    "load",
+    "loads_fcl",
+    "loads_fis",
+    "parse_rule",
+]

@@ -1,0 +1,356 @@
+"""MATLAB Fuzzy Logic Toolbox `.fis` import and export (Mamdani and Sugeno).
+
+Sections [System], [InputN], [OutputN], [Rules]; MF types trimf, trapmf, gaussmf, gauss2mf, gbellmf,
+sigmf, dsigmf, psigmf, smf, zmf, pimf, constant, linear. Rules are MATLAB's numeric form
+`1 -2, 1 (0.5) : 1` — term index per input (0: unused, negative: NOT), term index per output,
+weight, connection (1 AND, 2 OR). `.fis` has no default value: imported outputs default to the
+middle of their range, which is what MATLAB returns when no rule fires. Rules with hedges or with
+both AND and OR cannot be written as `.fis` and raise `ExportError`.
+"""
+
+from __future__ import annotations
+
+import re
+
+from . import norms as _norms
+from . import terms as _terms
+from .engine import Engine
+from .errors import DefinitionError, ExportError, FileFormatError, FKBSError, TermParameterError
+from .fcl import fmt
+from .rules import And, Consequent, Not, Or, Proposition, Rule
+from .variables import InputVariable, OutputVariable
+
+# MATLAB name -> (term kind, parameter order as indices into MATLAB's vector)
+_MF_IN = {
+    "trimf": ("triangle", None),
+    "trapmf": ("trapezoid", None),
+    "gaussmf": ("gaussian", (1, 0)),
+    "gauss2mf": ("gauss2", (1, 0, 3, 2)),
+    "gbellmf": ("bell", None),
+    "sigmf": ("sigmoid", None),
+    "dsigmf": ("dsigmoid", None),
+    "psigmf": ("psigmoid", None),
+    "smf": ("sshape", None),
+    "zmf": ("zshape", None),
+    "pimf": ("pishape", None),
+    "constant": ("constant", None),
+    "linear": ("linear", None),
+}
+_MF_OUT = {kind: (name, order) for name, (kind, order) in _MF_IN.items()}
+_DEFUZZ = {
+    "centroid": "centroid",
+    "bisector": "bisector",
+    "mom": "mom",
+    "som": "som",
+    "lom": "lom",
+    "wtaver": "weighted_average",
+    "wtsum": "weighted_sum",
+}
+_DEFUZZ_OUT = {v: k for k, v in _DEFUZZ.items()}
+
+_KV = re.compile(r"^(\w+)\s*=\s*(.*)$")
+_MF = re.compile(r"^'([^']*)'\s*:\s*'([^']*)'\s*,\s*\[([^\]]*)\]$")
+_RULE = re.compile(r"^([-+\d.\s]+?)\s*,\s*([-+\d.\s]+?)\s*\(\s*([-+\d.eE]+)\s*\)\s*:\s*(\d+)\s*$")
+
+
+def _unquote(v: str) -> str:
+    v = v.strip()
+    return v[1:-1] if len(v) >= 2 and v[0] == v[-1] == "'" else v
+
+
+def _vector(v: str, line: int, path) -> list[float]:
+    v = v.strip()
+    if not (v.startswith("[") and v.endswith("]")):
+        raise FileFormatError(f"expected a vector like [0 1], got {v!r}", line, path)
+    try:
+        return [float(x) for x in v[1:-1].replace(",", " ").split()]
+    except ValueError:
+        raise FileFormatError(f"bad number in {v!r}", line, path) from None
+
+
+def loads_fis(text: str, *, path: str | None = None, errors: list | None = None) -> Engine:
+    """Build an engine from `.fis` text. With `errors`, bad rules are collected and skipped."""
+    sections: list[tuple[str, int, dict, list]] = []
+    for n, raw in enumerate(text.splitlines(), start=1):
+        line = raw.strip()
+        if not line or line.startswith(("%", "#")):
+            continue
+        if line.startswith("["):
+            if not line.endswith("]"):
+                raise FileFormatError(f"bad section header {line!r}", n, path)
+            sections.append((line[1:-1].strip(), n, {}, []))
+            continue
+        if not sections:
+            raise FileFormatError("expected a [System] section first", n, path)
+        name, _, keys, rows = sections[-1]
+        if name == "Rules":
+            rows.append((n, line))
+            continue
+        m = _KV.match(line)
+        if not m:
+            raise FileFormatError(f"expected key=value, got {line!r}", n, path)
+        keys[m.group(1)] = (m.group(2).strip(), n)
+
+    by_name = {s[0]: s for s in sections}
+    if "System" not in by_name:
+        raise FileFormatError("missing [System] section", 0, path)
+    _, sys_line, system, _ = by_name["System"]
+
+    def get(keys, key, line, default=None):
+        if key in keys:
+            return keys[key]
+        if default is not None:
+            return default, line
+        raise FileFormatError(f"missing {key}=", line, path)
+
+    kind = _unquote(get(system, "Type", sys_line, "'mamdani'")[0]).lower()
+    if kind not in ("mamdani", "sugeno"):
+        raise FileFormatError(
+            f"Type must be 'mamdani' or 'sugeno', got {kind!r}", system["Type"][1], path
+        )
+    defuzz_raw, defuzz_line = get(
+        system, "DefuzzMethod", sys_line, "'centroid'" if kind == "mamdani" else "'wtaver'"
+    )
+    defuzz = _DEFUZZ.get(_unquote(defuzz_raw).lower())
+    if defuzz is None:
+        raise FileFormatError(
+            f"unknown DefuzzMethod {_unquote(defuzz_raw)!r}; valid: {', '.join(_DEFUZZ)}",
+            defuzz_line,
+            path,
+        )
+
+    def variables(prefix, count_key):
+        count_raw, count_line = get(system, count_key, sys_line)
+        try:
+            count = int(float(count_raw))
+        except ValueError:
+            raise FileFormatError(f"{count_key} must be a number", count_line, path) from None
+        out = []
+        for i in range(1, count + 1):
+            sec = by_name.get(f"{prefix}{i}")
+            if sec is None:
+                raise FileFormatError(
+                    f"missing [{prefix}{i}] section ({count_key}={count})", count_line, path
+                )
+            _, line, keys, _ = sec
+            vname = _unquote(get(keys, "Name", line)[0])
+            rng_raw, rng_line = get(keys, "Range", line)
+            rng = _vector(rng_raw, rng_line, path)
+            if len(rng) != 2 or not rng[0] < rng[1]:
+                raise FileFormatError(
+                    f"Range needs two numbers, minimum < maximum (got {rng_raw})", rng_line, path
+                )
+            nmf_raw, nmf_line = get(keys, "NumMFs", line)
+            terms = []
+            for j in range(1, int(float(nmf_raw)) + 1):
+                mf_raw, mf_line = get(keys, f"MF{j}", nmf_line)
+                m = _MF.match(mf_raw)
+                if not m:
+                    raise FileFormatError(
+                        f"expected MF{j}='name':'type',[params], got {mf_raw!r}", mf_line, path
+                    )
+                tname, mtype, params = (
+                    m.group(1),
+                    m.group(2).lower(),
+                    _vector(f"[{m.group(3)}]", mf_line, path),
+                )
+                if mtype not in _MF_IN:
+                    raise FileFormatError(
+                        f"unknown membership function {mtype!r}; valid: {', '.join(_MF_IN)}",
+                        mf_line,
+                        path,
+                    )
+                tkind, order = _MF_IN[mtype]
+                if order is not None:
+                    if len(params) != len(order):
+                        raise FileFormatError(
+                            f"{mtype} takes {len(order)} parameters", mf_line, path
+                        )
+                    params = [params[k] for k in order]
+                try:
+                    terms.append(_terms.make(tkind, tname, params))
+                except TermParameterError as exc:
+                    raise FileFormatError(str(exc), mf_line, path) from None
+            try:
+                if prefix == "Input":
+                    out.append(InputVariable(vname, rng[0], rng[1], terms))
+                else:
+                    mid = 0.5 * (rng[0] + rng[1])
+                    out.append(OutputVariable(vname, rng[0], rng[1], terms, defuzz, mid))
+            except DefinitionError as exc:
+                raise FileFormatError(str(exc), line, path) from None
+        return out
+
+    inputs = variables("Input", "NumInputs")
+    outputs = variables("Output", "NumOutputs")
+
+    def op(key, kind_, role, default):
+        raw, line = get(system, key, sys_line, f"'{default}'")
+        try:
+            return _norms.get(_unquote(raw), kind_, role).name
+        except DefinitionError as exc:
+            raise FileFormatError(str(exc), line, path) from None
+
+    settings = {
+        "conjunction": op("AndMethod", "t", "conjunction", "min"),
+        "disjunction": op("OrMethod", "s", "disjunction", "max"),
+        "implication": op("ImpMethod", "t", "implication", "min" if kind == "mamdani" else "prod"),
+        "aggregation": op("AggMethod", "s", "aggregation", "max" if kind == "mamdani" else "sum"),
+    }
+    rules = []
+    for n, line in by_name["Rules"][3] if "Rules" in by_name else []:
+        try:
+            rules.append(_rule(line, n, inputs, outputs, path))
+        except FileFormatError as exc:
+            if errors is None:
+                raise
+            errors.append(exc)
+    name = _unquote(get(system, "Name", sys_line, "'engine'")[0])
+    try:
+        return Engine(inputs, outputs, rules, name=name, **settings)
+    except FKBSError as exc:
+        raise FileFormatError(str(exc), 0, path) from None
+
+
+def _rule(line, n, inputs, outputs, path) -> Rule:
+    m = _RULE.match(line)
+    if not m:
+        raise FileFormatError(f"expected a rule like '1 2, 1 (1) : 1', got {line!r}", n, path)
+    try:
+        ante = [float(x) for x in m.group(1).split()]
+        cons = [float(x) for x in m.group(2).split()]
+    except ValueError:
+        raise FileFormatError(f"bad number in rule {line!r}", n, path) from None
+    if len(ante) != len(inputs) or len(cons) != len(outputs):
+        raise FileFormatError(
+            f"rule has {len(ante)} input and {len(cons)} output indices; expected {len(inputs)} "
+            f"and {len(outputs)}",
+            n,
+            path,
+        )
+    props = []
+    for v, idx in zip(inputs, ante, strict=True):
+        if idx == 0:
+            continue
+        if idx != int(idx) or not 1 <= abs(idx) <= len(v.terms):
+            raise FileFormatError(f"input {v.name!r} has no term number {fmt(idx)}", n, path)
+        p = Proposition(v.name, v.terms[abs(int(idx)) - 1].name)
+        props.append(Not(p) if idx < 0 else p)
+    if not props:
+        raise FileFormatError("rule uses no input", n, path)
+    conn = int(m.group(4))
+    if conn not in (1, 2):
+        raise FileFormatError(f"connection must be 1 (AND) or 2 (OR), got {conn}", n, path)
+    ante_node = props[0] if len(props) == 1 else (And if conn == 1 else Or)(tuple(props))
+    consequents = []
+    for v, idx in zip(outputs, cons, strict=True):
+        if idx == 0:
+            continue
+        if idx < 0:
+            raise FileFormatError(f"negated consequent for {v.name!r} is not supported", n, path)
+        if idx != int(idx) or idx > len(v.terms):
+            raise FileFormatError(f"output {v.name!r} has no term number {fmt(idx)}", n, path)
+        consequents.append(Consequent(v.name, v.terms[int(idx) - 1].name))
+    if not consequents:
+        raise FileFormatError("rule concludes nothing", n, path)
+    weight = float(m.group(3))
+    if not 0.0 <= weight <= 1.0:
+        raise FileFormatError(f"rule weight {fmt(weight)} is outside [0, 1]", n, path)
+    return Rule(ante_node, tuple(consequents), weight)
+
+
+def _flat(rule: Rule, number: int):
+    node = rule.antecedent
+    if isinstance(node, And | Or):
+        conn, items = (1 if isinstance(node, And) else 2), node.operands
+    else:
+        conn, items = 1, (node,)
+    out = {}
+    for item in items:
+        neg = False
+        if isinstance(item, Not):
+            neg, item = True, item.operand
+        if not isinstance(item, Proposition):
+            raise ExportError(
+                f"rule {number} mixes AND/OR or nests NOT; .fis cannot express it: {rule.text}"
+            )
+        hedges = item.hedges
+        if hedges == ("not",):
+            neg, hedges = not neg, ()
+        if hedges:
+            raise ExportError(f"rule {number} uses hedges, which .fis cannot express: {rule.text}")
+        if item.variable in out:
+            raise ExportError(
+                f"rule {number} uses {item.variable!r} twice; .fis cannot express it: {rule.text}"
+            )
+        out[item.variable] = (item.term, neg)
+    return conn, out
+
+
+def dumps_fis(engine: Engine) -> str:
+    """`.fis` text for `engine` (raises `ExportError` for what the format cannot express)."""
+    kinds = {o.is_sugeno for o in engine.outputs}
+    if len(kinds) > 1:
+        raise ExportError(".fis cannot mix Mamdani and Sugeno outputs")
+    sugeno = kinds == {True}
+    methods = {o.defuzzifier for o in engine.outputs}
+    if len(methods) > 1:
+        raise ExportError(f".fis has one DefuzzMethod; outputs use {', '.join(sorted(methods))}")
+    lines = [
+        "[System]",
+        f"Name='{engine.name}'",
+        f"Type='{'sugeno' if sugeno else 'mamdani'}'",
+        "Version=2.0",
+        f"NumInputs={len(engine.inputs)}",
+        f"NumOutputs={len(engine.outputs)}",
+        f"NumRules={len(engine.rules)}",
+        f"AndMethod='{engine.conjunction.fis}'",
+        f"OrMethod='{engine.disjunction.fis}'",
+        f"ImpMethod='{engine.implication.fis}'",
+        f"AggMethod='{engine.aggregation.fis}'",
+        f"DefuzzMethod='{_DEFUZZ_OUT[methods.pop()]}'",
+    ]
+    for prefix, variables in (("Input", engine.inputs), ("Output", engine.outputs)):
+        for i, v in enumerate(variables, start=1):
+            lines += [
+                "",
+                f"[{prefix}{i}]",
+                f"Name='{v.name}'",
+                f"Range=[{fmt(v.minimum)} {fmt(v.maximum)}]",
+            ]
+            lines.append(f"NumMFs={len(v.terms)}")
+            for j, t in enumerate(v.terms, start=1):
+                lines.append(f"MF{j}='{t.name}':{_mf_text(v, t)}")
+    lines += ["", "[Rules]"]
+    in_pos = {v.name: i for i, v in enumerate(engine.inputs)}
+    for number, r in enumerate(engine.rules, start=1):
+        conn, props = _flat(r, number)
+        ante = ["0"] * len(engine.inputs)
+        for var, (term, neg) in props.items():
+            idx = engine.input(var).term_names().index(term) + 1
+            ante[in_pos[var]] = str(-idx if neg else idx)
+        cons = ["0"] * len(engine.outputs)
+        for c in r.consequents:
+            k = engine.outputs.index(engine.output(c.variable))
+            cons[k] = str(engine.output(c.variable).term_names().index(c.term) + 1)
+        lines.append(f"{' '.join(ante)}, {' '.join(cons)} ({fmt(r.weight)}) : {conn}")
+    return "\n".join(lines) + "\n"
+
+
+def _mf_text(v, t) -> str:
+    kind, params = t.kind, list(t.params)
+    if kind == "singleton":
+        kind = "constant"
+    elif kind == "rectangle":
+        kind, params = "trapezoid", [params[0], params[0], params[1], params[1]]
+    elif kind == "points":
+        raise ExportError(
+            f"term {t.name!r} of {v.name!r} is a point list, which .fis cannot express"
+        )
+    name, order = _MF_OUT[kind]
+    if order is not None:
+        inv = [0] * len(order)
+        for pos, k in enumerate(order):
+            inv[k] = pos
+        params = [params[k] for k in inv]
+    return f"'{name}',[{' '.join(fmt(p) for p in params)}]"
