@@ -15,8 +15,28 @@ EXPERT = "expert"
 ADMIN = "admin"
 ROLES = (NURSE, EXPERT, ADMIN)
 
-_SEE_WARDS = ["robot.view_ward", "robot.view_patient", "robot.view_robot"]
+_SEE_WARDS = [
+    "robot.view_ward",
+    "robot.view_patient",
+    "robot.view_robot",
+    "robot.view_visit",
+    "robot.view_observation",
+    "robot.view_decision",
+]
 _CARE_FOR_PATIENTS = ["robot.add_patient", "robot.change_patient"]
+_SHAPE_KNOWLEDGE = [
+    "robot.view_rulebaseversion",
+    "robot.add_rulebaseversion",
+    "robot.activate_rulebaseversion",
+    "robot.view_weightprofile",
+    "robot.add_weightprofile",
+    "robot.change_weightprofile",
+    "robot.view_weightchange",
+    "robot.view_knowledgefact",
+    "robot.add_knowledgefact",
+    "robot.change_knowledgefact",
+    "robot.delete_knowledgefact",
+]
 _RUN_THE_SYSTEM = [
     "robot.add_ward",
     "robot.change_ward",
@@ -34,8 +54,8 @@ _RUN_THE_SYSTEM = [
 
 ROLE_PERMISSIONS: dict[str, list[str]] = {
     NURSE: _SEE_WARDS + _CARE_FOR_PATIENTS,
-    EXPERT: _SEE_WARDS,
-    ADMIN: _SEE_WARDS + _CARE_FOR_PATIENTS + _RUN_THE_SYSTEM,
+    EXPERT: _SEE_WARDS + _SHAPE_KNOWLEDGE,
+    ADMIN: _SEE_WARDS + _CARE_FOR_PATIENTS + _SHAPE_KNOWLEDGE + _RUN_THE_SYSTEM,
 }
 
 

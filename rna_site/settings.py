@@ -121,6 +121,8 @@ def _databases() -> dict:
         )
     except ValueError as error:
         raise ImproperlyConfigured(f"DATABASE_URL cannot be read: {error}") from None
+    # Named outright: Channels' live-server tests would otherwise prefix "test_" twice.
+    config["TEST"] = {"NAME": f"test_{config['NAME']}"}
     return {"default": config}
 
 
@@ -173,6 +175,25 @@ if REDIS_URL:
 else:
     CHANNEL_LAYERS = {"default": {"BACKEND": "channels.layers.InMemoryChannelLayer"}}
 
+if REDIS_URL:
+    CACHES = {
+        "default": {
+            "BACKEND": "django.core.cache.backends.redis.RedisCache",
+            "LOCATION": REDIS_URL,
+            "KEY_PREFIX": "rna",
+        }
+    }
+else:
+    CACHES = {"default": {"BACKEND": "django.core.cache.backends.locmem.LocMemCache"}}
+
+# Robot link (robot/PROTOCOL.md).
+ROBOT_MAX_FRAME_BYTES = env_int("RNA_MAX_FRAME_BYTES", 512 * 1024, minimum=1024)
+ROBOT_MAX_MESSAGE_BYTES = env_int("RNA_MAX_MESSAGE_BYTES", 256 * 1024, minimum=1024)
+ROBOT_HELLO_TIMEOUT_S = env_int("RNA_HELLO_TIMEOUT_S", 10, minimum=1)
+ROBOT_SESSION_RESUME_S = env_int("RNA_SESSION_RESUME_S", 300, minimum=0)
+# Sound level in dB SPL of a full-scale sine on the robot's microphone.
+ROBOT_MIC_CALIBRATION_DB = env_int("RNA_MIC_CALIBRATION_DB", 90, minimum=0)
+
 # In-process tasks run on a thread of their own that the server's event loop awaits
 # (robot.queue), never on the loop itself and never on the thread shared with consumers.
 TASKS_IN_PROCESS = env_bool("RNA_TASKS_IN_PROCESS", not REDIS_URL)
@@ -198,5 +219,9 @@ LOGGING = {
     "formatters": {"plain": {"format": "%(asctime)s %(levelname)s %(name)s %(message)s"}},
     "handlers": {"console": {"class": "logging.StreamHandler", "formatter": "plain"}},
     "root": {"handlers": ["console"], "level": LOG_LEVEL},
-    "loggers": {"django": {"level": "INFO" if LOG_LEVEL == "DEBUG" else LOG_LEVEL}},
+    "loggers": {
+        "django": {"level": "INFO" if LOG_LEVEL == "DEBUG" else LOG_LEVEL},
+        # One line per task is noise at 5 frames a second; failures are still logged.
+        "celery.app.trace": {"level": "DEBUG" if LOG_LEVEL == "DEBUG" else "WARNING"},
+    },
 }

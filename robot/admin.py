@@ -1,6 +1,19 @@
+from django import forms
 from django.contrib import admin, messages
 
-from robot.models import Patient, Robot, Ward
+from robot.cognition.knowledge import activate_version, compile_rule_base
+from robot.models import (
+    Decision,
+    KnowledgeFact,
+    Observation,
+    Patient,
+    Robot,
+    RuleBaseVersion,
+    Visit,
+    Ward,
+    WeightChange,
+    WeightProfile,
+)
 
 
 @admin.register(Ward)
@@ -39,3 +52,106 @@ class RobotAdmin(admin.ModelAdmin):
         for robot in queryset:
             robot.revoke_token()
         self.message_user(request, f"Revoked the tokens of {queryset.count()} robot(s).")
+
+
+class RuleBaseVersionForm(forms.ModelForm):
+    class Meta:
+        model = RuleBaseVersion
+        fields = ["fcl", "note"]
+        widgets = {
+            "fcl": forms.Textarea(attrs={"rows": 30, "cols": 100, "class": "vLargeTextField"})
+        }
+
+    def clean_fcl(self):
+        fcl = self.cleaned_data["fcl"]
+        compile_rule_base(fcl)
+        return fcl
+
+
+@admin.register(RuleBaseVersion)
+class RuleBaseVersionAdmin(admin.ModelAdmin):
+    """Never edited in place: a change is a new version, so old decisions stay explained."""
+
+    form = RuleBaseVersionForm
+    list_display = ["__str__", "note", "author", "created_at", "is_active"]
+    actions = ["activate"]
+
+    def has_change_permission(self, request, obj=None):
+        return obj is None and super().has_change_permission(request, obj)
+
+    def has_delete_permission(self, request, obj=None):
+        return False
+
+    def save_model(self, request, obj, form, change):
+        obj.author = request.user
+        super().save_model(request, obj, form, change)
+
+    @admin.action(description="Activate this version", permissions=["activate"])
+    def activate(self, request, queryset):
+        if queryset.count() != 1:
+            self.message_user(request, "Choose exactly one version to activate.", messages.ERROR)
+            return
+        version = queryset.get()
+        activate_version(version)
+        self.message_user(request, f"{version} is now active; the robots use it from now on.")
+
+    def has_activate_permission(self, request):
+        return request.user.has_perm("robot.activate_rulebaseversion")
+
+
+@admin.register(WeightProfile)
+class WeightProfileAdmin(admin.ModelAdmin):
+    list_display = ["__str__", "w_ea", "w_fkbs", "w_p", "revision"]
+    readonly_fields = ["revision"]
+
+
+@admin.register(WeightChange)
+class WeightChangeAdmin(admin.ModelAdmin):
+    list_display = ["profile", "changed_at", "changed_by", "reason", "before", "after"]
+
+    def has_add_permission(self, request):
+        return False
+
+    def has_change_permission(self, request, obj=None):
+        return False
+
+
+@admin.register(KnowledgeFact)
+class KnowledgeFactAdmin(admin.ModelAdmin):
+    list_display = ["key", "value", "ward", "note"]
+    list_filter = ["ward"]
+
+
+class ReadOnlyAdmin(admin.ModelAdmin):
+    """The record of what the robot sensed and decided is evidence: nobody edits it."""
+
+    def has_add_permission(self, request):
+        return False
+
+    def has_change_permission(self, request, obj=None):
+        return False
+
+    def has_delete_permission(self, request, obj=None):
+        return False
+
+
+@admin.register(Visit)
+class VisitAdmin(ReadOnlyAdmin):
+    list_display = ["__str__", "robot", "patient", "started_at", "ended_at"]
+
+
+@admin.register(Observation)
+class ObservationAdmin(ReadOnlyAdmin):
+    list_display = ["__str__", "visit", "status", "sound_db", "head_pitch"]
+    list_filter = ["status"]
+
+
+@admin.register(Decision)
+class DecisionAdmin(ReadOnlyAdmin):
+    list_display = ["__str__", "actions", "expression", "call_raised", "rule_base"]
+    list_filter = ["call_raised", "expression"]
+    readonly_fields = ["explanation"]
+
+    @admin.display(description="Explanation")
+    def explanation(self, obj):
+        return "\n".join(obj.explain())

@@ -6,6 +6,7 @@ own connection. Callers pass ids and JSON-ready data; this module builds the mes
 
 from asgiref.sync import async_to_sync
 from channels.layers import get_channel_layer
+from django.dispatch import Signal
 
 
 def ward_group(ward_id: int) -> str:
@@ -27,3 +28,44 @@ async def notify_ward_async(ward_id: int, kind: str, data: dict) -> None:
 def notify_ward(ward_id: int, kind: str, data: dict) -> None:
     """Tell every browser watching the ward, e.g. ``notify_ward(3, "robot.online", {...})``."""
     async_to_sync(notify_ward_async)(ward_id, kind, data)
+
+
+# Sent inside the transaction that stores a decision, so a receiver (the dashboard's alerts)
+# commits or rolls back with it: no call is lost between the robot and the nurses.
+decision_made = Signal()
+
+
+def decision_summary(decision) -> dict:
+    return {
+        "decision": decision.pk,
+        "patient": decision.patient_id,
+        "robot": decision.robot_id,
+        "ts": decision.ts.isoformat(),
+        "valence": decision.perception.get("valence"),
+        "appraisal": decision.appraisal,
+        "actions": decision.actions,
+        "expression": decision.expression,
+        "call_raised": decision.call_raised,
+        "changes": decision.changes,
+    }
+
+
+def announce_decision(decision) -> None:
+    """After commit: the ward's browsers get the new timeline point."""
+    notify_ward(decision.patient.ward_id, "decision", decision_summary(decision))
+
+
+def robot_command_message(command_key: str) -> dict:
+    return {"type": "robot.command", "command": command_key}
+
+
+def send_robot_command(robot_id: int, command_key: str) -> None:
+    """Tell the robot's connection (wherever it is served) to send this stored command."""
+    async_to_sync(get_channel_layer().group_send)(
+        robot_group(robot_id), robot_command_message(command_key)
+    )
+
+
+async def announce_presence(ward_id: int, robot_id: int, name: str, online: bool) -> None:
+    kind = "robot.online" if online else "robot.offline"
+    await notify_ward_async(ward_id, kind, {"robot": robot_id, "name": name})

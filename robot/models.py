@@ -5,10 +5,14 @@ import hashlib
 import hmac
 import secrets
 
+from django.conf import settings
 from django.core.exceptions import ValidationError
 from django.db import models
 from django.urls import reverse
 from django.utils import timezone
+
+from robot.cognition.explain import explain
+from robot.cognition.weights import Weights, WeightsError
 
 TOKEN_PREFIX = "rna_"
 
@@ -40,12 +44,21 @@ class Robot(models.Model):
     token_hint = models.CharField(max_length=12, blank=True, editable=False)
     token_issued_at = models.DateTimeField(null=True, blank=True, editable=False)
     last_seen = models.DateTimeField(null=True, blank=True, editable=False)
+    # Telemetry, as the robot last reported it.
+    battery = models.FloatField(null=True, blank=True, editable=False, help_text="0 to 1")
+    kickstand = models.CharField(max_length=10, blank=True, editable=False)
+    pole_height = models.FloatField(null=True, blank=True, editable=False, help_text="0 to 1")
+    rtt_ms = models.FloatField("round trip (ms)", null=True, blank=True, editable=False)
 
     class Meta:
         ordering = ["name"]
 
     def __str__(self) -> str:
         return f"{self.name} ({self.serial})"
+
+    @property
+    def is_online(self) -> bool:
+        return self.sessions.filter(ended_at__isnull=True).exists()
 
     @property
     def has_token(self) -> bool:
@@ -130,3 +143,297 @@ class Patient(models.Model):
                 )
         if errors:
             raise ValidationError(errors)
+
+
+class Visit(models.Model):
+    """A robot's time beside one patient; appraisal state and decisions belong to a visit."""
+
+    robot = models.ForeignKey(Robot, on_delete=models.PROTECT, related_name="visits")
+    patient = models.ForeignKey(Patient, on_delete=models.PROTECT, related_name="visits")
+    started_at = models.DateTimeField(default=timezone.now)
+    ended_at = models.DateTimeField(null=True, blank=True)
+
+    class Meta:
+        ordering = ["-started_at"]
+
+    def __str__(self) -> str:
+        return (
+            f"{self.robot.name} with {self.patient.full_name} from {self.started_at:%Y-%m-%d %H:%M}"
+        )
+
+
+class RobotSession(models.Model):
+    """One authenticated connection of a robot; a robot that reconnects may resume it."""
+
+    robot = models.ForeignKey(Robot, on_delete=models.CASCADE, related_name="sessions")
+    key = models.CharField(max_length=32, unique=True)
+    started_at = models.DateTimeField(default=timezone.now)
+    last_seen = models.DateTimeField(default=timezone.now)
+    ended_at = models.DateTimeField(null=True, blank=True)
+    address = models.CharField(max_length=64, blank=True)
+    capabilities = models.JSONField(default=dict)
+
+    class Meta:
+        ordering = ["-started_at"]
+
+    def __str__(self) -> str:
+        return f"session {self.key[:8]} of {self.robot.name}"
+
+
+class RobotCommand(models.Model):
+    """A command sent to a robot; it must be acknowledged before it expires."""
+
+    key = models.CharField(max_length=32, unique=True)
+    robot = models.ForeignKey(Robot, on_delete=models.CASCADE, related_name="commands")
+    name = models.CharField(max_length=16)
+    args = models.JSONField(default=dict)
+    created_at = models.DateTimeField(default=timezone.now)
+    expires_at = models.DateTimeField()
+    hold_until = models.DateTimeField(
+        null=True, blank=True, help_text="Drive only: resent until then unless stopped."
+    )
+    sent_at = models.DateTimeField(null=True, blank=True)
+    acked_at = models.DateTimeField(null=True, blank=True)
+    decision = models.ForeignKey(
+        "Decision", on_delete=models.SET_NULL, null=True, blank=True, related_name="commands"
+    )
+    issued_by = models.ForeignKey(
+        settings.AUTH_USER_MODEL, on_delete=models.SET_NULL, null=True, blank=True
+    )
+
+    class Meta:
+        ordering = ["-created_at"]
+        indexes = [models.Index(fields=["robot", "acked_at"])]
+
+    def __str__(self) -> str:
+        return f"{self.name} {self.args} to {self.robot.name} ({self.status})"
+
+    @property
+    def status(self) -> str:
+        if self.acked_at:
+            return "acknowledged"
+        if self.expires_at <= timezone.now():
+            return "expired unacknowledged"
+        return "sent" if self.sent_at else "waiting"
+
+
+class Observation(models.Model):
+    """What the robot sensed at one moment (``ts`` is the robot's own clock)."""
+
+    class Status(models.TextChoices):
+        PENDING = "pending", "waiting for cognition"
+        DECIDED = "decided", "decided"
+        REFUSED = "refused", "refused"
+
+    robot = models.ForeignKey(Robot, on_delete=models.PROTECT, related_name="observations")
+    visit = models.ForeignKey(Visit, on_delete=models.PROTECT, related_name="observations")
+    session = models.ForeignKey(
+        RobotSession, on_delete=models.SET_NULL, null=True, blank=True, related_name="observations"
+    )
+    seq = models.PositiveBigIntegerField(help_text="The robot's message sequence number.")
+    ts = models.DateTimeField(help_text="When the robot sensed it, by the robot's clock.")
+    received_at = models.DateTimeField(auto_now_add=True)
+    sound_db = models.FloatField(null=True, blank=True)
+    head_pitch = models.FloatField(null=True, blank=True, help_text="Degrees, downwards positive.")
+    distance_cm = models.FloatField(null=True, blank=True)
+    user_action = models.CharField(max_length=32, blank=True)
+    # modality -> {"probabilities": {emotion: p}, "confidence": c, "source": "client"|"server"}
+    emotions = models.JSONField(default=dict, blank=True)
+    environment = models.JSONField(default=dict, blank=True)
+    frame = models.FileField(upload_to="frames/%Y/%m/%d/", blank=True)
+    frame_kind = models.CharField(max_length=5, blank=True, help_text="face crop or whole frame")
+    status = models.CharField(max_length=10, choices=Status.choices, default=Status.PENDING)
+    refusal = models.CharField(max_length=200, blank=True)
+
+    class Meta:
+        ordering = ["ts", "seq"]
+        indexes = [models.Index(fields=["visit", "ts"])]
+        constraints = [
+            models.UniqueConstraint(
+                fields=["session", "seq"],
+                name="one_observation_per_session_and_seq",
+                violation_error_message="This observation was already received.",
+            )
+        ]
+
+    def __str__(self) -> str:
+        return f"observation {self.pk} of {self.robot.name} at {self.ts:%H:%M:%S.%f}"
+
+
+class RuleBaseVersion(models.Model):
+    """One saved version of the fuzzy rule base, in FCL; exactly one is active."""
+
+    fcl = models.TextField("FCL text")
+    author = models.ForeignKey(
+        settings.AUTH_USER_MODEL, on_delete=models.SET_NULL, null=True, blank=True
+    )
+    created_at = models.DateTimeField(default=timezone.now)
+    note = models.CharField(max_length=200, blank=True)
+    is_active = models.BooleanField(default=False)
+
+    class Meta:
+        ordering = ["-created_at", "-pk"]
+        constraints = [
+            models.UniqueConstraint(
+                fields=["is_active"],
+                condition=models.Q(is_active=True),
+                name="one_active_rule_base",
+                violation_error_message="Only one rule-base version can be active.",
+            )
+        ]
+        permissions = [("activate_rulebaseversion", "Can activate a rule-base version")]
+
+    def __str__(self) -> str:
+        return f"rule base v{self.pk}" + (" (active)" if self.is_active else "")
+
+
+class WeightProfile(models.Model):
+    """The cognitive appraisal's weights (W_EA + W_FKBS + W_P = 1): global, per ward or patient."""
+
+    ward = models.OneToOneField(
+        Ward, on_delete=models.CASCADE, null=True, blank=True, related_name="weight_profile"
+    )
+    patient = models.OneToOneField(
+        Patient, on_delete=models.CASCADE, null=True, blank=True, related_name="weight_profile"
+    )
+    w_ea = models.FloatField("W_EA (emotion appraisal)", default=0.25)
+    w_fkbs = models.FloatField("W_FKBS (fuzzy knowledge base)", default=0.5)
+    w_p = models.FloatField("W_P (perception)", default=0.25)
+    revision = models.PositiveIntegerField(default=1, editable=False)
+
+    class Meta:
+        constraints = [
+            models.CheckConstraint(
+                condition=~(models.Q(ward__isnull=False) & models.Q(patient__isnull=False)),
+                name="weights_for_a_ward_or_a_patient_not_both",
+            ),
+            models.UniqueConstraint(
+                fields=["ward"],
+                condition=models.Q(ward__isnull=True, patient__isnull=True),
+                name="one_global_weight_profile",
+                violation_error_message="There is already a global weight profile.",
+            ),
+        ]
+
+    def __str__(self) -> str:
+        return f"weights for {self.scope}: {self.w_ea:g} / {self.w_fkbs:g} / {self.w_p:g}"
+
+    def save(self, *args, **kwargs) -> None:
+        # Checked on every save, not only in forms: a profile that does not sum to 1 never exists.
+        self.clean()
+        super().save(*args, **kwargs)
+
+    @property
+    def scope(self) -> str:
+        if self.patient_id:
+            return f"patient {self.patient}"
+        if self.ward_id:
+            return f"ward {self.ward}"
+        return "all wards"
+
+    @property
+    def weights(self) -> Weights:
+        return Weights(ea=self.w_ea, fkbs=self.w_fkbs, p=self.w_p)
+
+    def set_weights(self, weights: Weights) -> None:
+        self.w_ea, self.w_fkbs, self.w_p = weights.ea, weights.fkbs, weights.p
+
+    def clean(self) -> None:
+        try:
+            Weights(ea=self.w_ea, fkbs=self.w_fkbs, p=self.w_p)
+        except WeightsError as error:
+            raise ValidationError(str(error)) from None
+
+
+class WeightChange(models.Model):
+    """Who changed a weight profile, when, why, and from what to what; each can be reverted."""
+
+    profile = models.ForeignKey(WeightProfile, on_delete=models.CASCADE, related_name="changes")
+    changed_at = models.DateTimeField(default=timezone.now)
+    changed_by = models.ForeignKey(
+        settings.AUTH_USER_MODEL, on_delete=models.SET_NULL, null=True, blank=True
+    )
+    reason = models.CharField(max_length=200)
+    before = models.JSONField()
+    after = models.JSONField()
+    reverts = models.ForeignKey(
+        "self", on_delete=models.SET_NULL, null=True, blank=True, related_name="reverted_by"
+    )
+
+    class Meta:
+        ordering = ["-changed_at", "-pk"]
+
+    def __str__(self) -> str:
+        return f"{self.profile.scope}: {self.before} -> {self.after} ({self.reason})"
+
+
+class KnowledgeFact(models.Model):
+    """A system fact of the knowledge base (a threshold, a ward setting), global or per ward."""
+
+    key = models.CharField(max_length=64)
+    value = models.JSONField()
+    ward = models.ForeignKey(Ward, on_delete=models.CASCADE, null=True, blank=True)
+    note = models.CharField(max_length=200, blank=True)
+
+    class Meta:
+        constraints = [
+            models.UniqueConstraint(
+                fields=["key"], condition=models.Q(ward__isnull=True), name="one_global_fact"
+            ),
+            models.UniqueConstraint(fields=["key", "ward"], name="one_fact_per_ward"),
+        ]
+
+    def __str__(self) -> str:
+        return f"{self.key} = {self.value!r}" + (f" on {self.ward}" if self.ward_id else "")
+
+
+class AppraisalState(models.Model):
+    """The emotion appraisal's memory of one visit: what it has integrated so far."""
+
+    visit = models.OneToOneField(Visit, on_delete=models.CASCADE, related_name="appraisal")
+    last_ts = models.DateTimeField(null=True, blank=True)
+    state = models.JSONField(default=dict)
+
+    def __str__(self) -> str:
+        return f"appraisal of {self.visit}"
+
+
+class Decision(models.Model):
+    """What the robot decided from one observation, with everything needed to explain it."""
+
+    observation = models.OneToOneField(
+        Observation, on_delete=models.CASCADE, related_name="decision"
+    )
+    visit = models.ForeignKey(Visit, on_delete=models.PROTECT, related_name="decisions")
+    patient = models.ForeignKey(Patient, on_delete=models.PROTECT, related_name="decisions")
+    robot = models.ForeignKey(Robot, on_delete=models.PROTECT, related_name="decisions")
+    ts = models.DateTimeField()
+    decided_at = models.DateTimeField(auto_now_add=True)
+    inputs = models.JSONField(help_text="Fuzzy inputs, and which were missing.")
+    perception = models.JSONField(help_text="Fused emotion distribution, valence and confidence.")
+    memberships = models.JSONField()
+    rule_strengths = models.JSONField()
+    proposals = models.JSONField(help_text="X_EA, X_FKBS and X_P for each behaviour.")
+    weights = models.JSONField()
+    appraisal = models.JSONField(help_text="C for each behaviour.")
+    affect = models.JSONField(help_text="The robot's own affect from the emotion appraisal.")
+    actions = models.JSONField(help_text="Actions in force: call_nurses, record_data.")
+    expression = models.CharField(max_length=10)
+    call_raised = models.BooleanField(default=False, help_text="This decision started a call.")
+    changes = models.JSONField(default=dict, help_text="Behaviours that started or stopped.")
+    rule_base = models.ForeignKey(RuleBaseVersion, on_delete=models.PROTECT)
+    weight_profile = models.ForeignKey(
+        WeightProfile, on_delete=models.SET_NULL, null=True, blank=True
+    )
+    weight_revision = models.PositiveIntegerField(null=True, blank=True)
+    timings_ms = models.JSONField(default=dict)
+
+    class Meta:
+        ordering = ["-ts"]
+        indexes = [models.Index(fields=["patient", "-ts"])]
+
+    def __str__(self) -> str:
+        return f"decision {self.pk} for {self.patient.full_name} at {self.ts:%H:%M:%S}"
+
+    def explain(self) -> list[str]:
+        return explain(self)

@@ -9,6 +9,7 @@ Only this module knows the mode; the task code is the same under a real worker.
 
 import asyncio
 import logging
+import os
 from concurrent.futures import ThreadPoolExecutor
 
 from channels.db import DatabaseSyncToAsync
@@ -21,6 +22,15 @@ _task_thread = ThreadPoolExecutor(max_workers=1, thread_name_prefix="rna-task")
 _server_loop: asyncio.AbstractEventLoop | None = None
 # The loop keeps only weak references to its tasks; these keep running tasks alive.
 _running: set[asyncio.Task] = set()
+
+
+def _new_task_thread_after_fork() -> None:
+    # A forked server process inherits the executor but not its thread.
+    global _task_thread
+    _task_thread = ThreadPoolExecutor(max_workers=1, thread_name_prefix="rna-task")
+
+
+os.register_at_fork(after_in_child=_new_task_thread_after_fork)
 
 
 def bind_server_loop(loop: asyncio.AbstractEventLoop | None) -> None:
@@ -36,8 +46,7 @@ class ServerLoopMiddleware:
         self.app = app
 
     async def __call__(self, scope, receive, send):
-        if _server_loop is None:
-            bind_server_loop(asyncio.get_running_loop())
+        bind_server_loop(asyncio.get_running_loop())
         return await self.app(scope, receive, send)
 
 

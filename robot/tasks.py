@@ -3,10 +3,29 @@
 import socket
 
 from celery import shared_task
+from django.db import DatabaseError
 from django.utils import timezone
+
+from robot.cognition.pipeline import decide
 
 
 @shared_task(name="robot.ping")
 def ping() -> dict:
     """Answer from whichever worker takes it: the round trip an operator's health check makes."""
     return {"worker": socket.gethostname(), "at": timezone.now().isoformat()}
+
+
+@shared_task(
+    name="robot.perception.process_observation",
+    acks_late=True,
+    reject_on_worker_lost=True,
+    autoretry_for=(DatabaseError,),
+    max_retries=5,
+    retry_backoff=0.5,
+    retry_backoff_max=10,
+    retry_jitter=True,
+)
+def process_observation(observation_id: int) -> int | None:
+    """Perceive and decide on one stored observation; safe to run again (acks_late)."""
+    decision = decide(observation_id)
+    return decision.pk if decision else None

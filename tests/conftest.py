@@ -5,11 +5,14 @@ with RNA_REQUIRE_SERVICES=1 (CI) a missing server fails them instead.
 """
 
 import os
+import threading
 from urllib.parse import urlsplit, urlunsplit
 
 import pytest
 import redis
+from celery.signals import task_postrun
 from django.contrib.auth import get_user_model
+from django.db import close_old_connections
 
 from dashboard.roles import ADMIN, EXPERT, NURSE, assign_role
 from rna_site.settings import redis_channel_layers
@@ -27,6 +30,14 @@ def _no_persistent_connections(django_db_setup, django_db_blocker):
 
     for connection in connections.all():
         connection.settings_dict["CONN_MAX_AGE"] = 0
+
+
+@task_postrun.connect(weak=False)
+def _close_worker_thread_connections(**kwargs):
+    # A worker thread started by a test keeps its connection otherwise (a real worker's
+    # Django fix-up closes it); the test's own thread keeps its transaction.
+    if threading.current_thread() is not threading.main_thread():
+        close_old_connections()
 
 
 def _service_missing(reason: str):
@@ -106,3 +117,20 @@ def patient(ward, robot):
         room="12",
         assigned_robot=robot,
     )
+
+
+@pytest.fixture
+def baseline(db):
+    """The research's rule base, active (as the first migration leaves it)."""
+    from robot.cognition.knowledge import ensure_baseline
+    from robot.models import RuleBaseVersion
+
+    ensure_baseline()
+    return RuleBaseVersion.objects.get(is_active=True)
+
+
+@pytest.fixture
+def visit(patient, robot, baseline):
+    from robot.models import Visit
+
+    return Visit.objects.create(robot=robot, patient=patient)

@@ -8,13 +8,13 @@ import asyncio
 import os
 
 import pytest
-from celery.contrib.testing.worker import start_worker
 from channels.layers import get_channel_layer
 from django.db import connection
 
 from rna_site.celery import create_app
 from robot.events import notify_ward_async, ward_group, ward_message
 from tests.sockets import browser_socket
+from tests.workers import real_worker
 
 pytestmark = pytest.mark.services
 
@@ -22,11 +22,8 @@ pytestmark = pytest.mark.services
 @pytest.fixture
 def celery_on_redis(redis_url):
     """RNA's Celery app pointed at the tests' Redis database, with a real worker thread."""
-    app = create_app("rna-test")
-    app.conf.update(broker_url=redis_url, result_backend=redis_url, task_always_eager=False)
-    with start_worker(app, pool="solo", perform_ping_check=False, queues=["default"]):
+    with real_worker(redis_url, ["default"]) as app:
         yield app
-    app.close()
 
 
 @pytest.mark.django_db

@@ -1,0 +1,47 @@
+"""System facts of the knowledge base: thresholds and time constants, overridable per ward.
+
+The defaults below are the product's; a ``KnowledgeFact`` row (global, or for one ward)
+replaces one of them without a release. Times are in seconds of the robot's own clock.
+"""
+
+DEFAULT_FACTS: dict[str, float] = {
+    # Behaviour selection: start above `on` held `hold_on` s, stop below `off` held `hold_off` s.
+    "call.on": 0.45,
+    "call.off": 0.30,
+    "call.hold_on": 2.0,
+    "call.hold_off": 5.0,
+    "record.on": 0.50,
+    "record.off": 0.30,
+    "record.hold_on": 1.0,
+    "record.hold_off": 5.0,
+    "smile.on": 0.50,
+    "smile.off": 0.35,
+    "smile.hold_on": 2.0,
+    "smile.hold_off": 3.0,
+    # Emotion appraisal: how fast the robot's appraisal follows the evidence.
+    "ea.tau.call": 8.0,
+    "ea.tau.record": 4.0,
+    "ea.tau.smile": 4.0,
+    "ea.tau.valence": 6.0,
+    "ea.max_step": 1.0,
+    # Resting values used for an input the robot did not measure.
+    "rest.emotion": 0.0,
+    "rest.sound": 60.0,
+    "rest.head": 0.0,
+}
+
+
+class FactError(ValueError):
+    pass
+
+
+def merge_facts(overrides: dict) -> dict[str, float]:
+    """The defaults with ``overrides`` applied; an unknown key or a non-number is an error."""
+    facts = dict(DEFAULT_FACTS)
+    for key, value in overrides.items():
+        if key not in DEFAULT_FACTS and not key.startswith("rest."):
+            raise FactError(f"unknown knowledge fact {key!r}")
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise FactError(f"knowledge fact {key} must be a number, not {value!r}")
+        facts[key] = float(value)
+    return facts

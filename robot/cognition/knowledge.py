@@ -1,0 +1,108 @@
+"""The knowledge base's rule bases: stored versions, the active one, and its compiled engine.
+
+Each process compiles the active version once and checks, with one indexed query per
+decision, whether another version has been activated since, so workers follow an
+expert's activation without a restart.
+"""
+
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+
+from django.conf import settings
+from django.core.exceptions import ValidationError
+from django.db import transaction
+
+import fkbs
+from robot.models import RuleBaseVersion
+
+BASELINE_FILE = Path(settings.BASE_DIR) / "rules" / "rna_baseline.fcl"
+# Each behaviour the robot selects reads one output of the rule base and its "do it" term.
+BEHAVIOUR_OUTPUTS = {
+    "call": ("nurse_call", "yes"),
+    "record": ("record", "yes"),
+    "smile": ("expression", "smile"),
+}
+
+
+class NoActiveRuleBase(RuntimeError):
+    pass
+
+
+@dataclass(frozen=True)
+class CompiledRuleBase:
+    version_id: int
+    engine: fkbs.Engine
+    # behaviour -> indices of the rules that conclude its "do it" term
+    evidence_rules: dict[str, tuple[int, ...]]
+
+    def evidence(self, strengths: list[float]) -> dict[str, float]:
+        """How strongly the rules fired that conclude each behaviour should happen."""
+        return {
+            behaviour: max((strengths[i] for i in rules), default=0.0)
+            for behaviour, rules in self.evidence_rules.items()
+        }
+
+
+def compile_rule_base(fcl_text: str, version_id: int = 0) -> CompiledRuleBase:
+    """Parse and check FCL; raises ``ValidationError`` with the parser's own message."""
+    try:
+        engine = fkbs.loads_fcl(fcl_text)
+    except fkbs.FKBSError as error:
+        raise ValidationError(f"The rule base cannot be read: {error}") from None
+    outputs = {variable.name: variable for variable in engine.outputs}
+    evidence_rules = {}
+    for behaviour, (output, term) in BEHAVIOUR_OUTPUTS.items():
+        if output not in outputs or term not in [t.name for t in outputs[output].terms]:
+            raise ValidationError(
+                f"The robot needs the output {output!r} with the term {term!r} "
+                f"to decide whether to {behaviour}."
+            )
+        evidence_rules[behaviour] = tuple(
+            index
+            for index, rule in enumerate(engine.rules)
+            if any(c.variable == output and c.term == term for c in rule.consequents)
+        )
+    return CompiledRuleBase(version_id, engine, evidence_rules)
+
+
+_cache_lock = threading.Lock()
+_cache: CompiledRuleBase | None = None
+
+
+def active_rule_base() -> CompiledRuleBase:
+    global _cache
+    version_id = RuleBaseVersion.objects.filter(is_active=True).values_list("pk", flat=True).first()
+    if version_id is None:
+        raise NoActiveRuleBase("No rule-base version is active; an expert must activate one.")
+    with _cache_lock:
+        if _cache is None or _cache.version_id != version_id:
+            fcl = RuleBaseVersion.objects.values_list("fcl", flat=True).get(pk=version_id)
+            _cache = compile_rule_base(fcl, version_id)
+        return _cache
+
+
+@transaction.atomic
+def save_version(fcl_text: str, author=None, note: str = "", activate: bool = False):
+    """Store a new version once it parses and gives the robot what it needs; nothing otherwise."""
+    compile_rule_base(fcl_text)
+    version = RuleBaseVersion.objects.create(fcl=fcl_text, author=author, note=note)
+    if activate:
+        activate_version(version)
+    return version
+
+
+@transaction.atomic
+def activate_version(version: RuleBaseVersion) -> None:
+    RuleBaseVersion.objects.filter(is_active=True).exclude(pk=version.pk).update(is_active=False)
+    RuleBaseVersion.objects.filter(pk=version.pk).update(is_active=True)
+    version.is_active = True
+
+
+def ensure_baseline() -> RuleBaseVersion | None:
+    """Load rules/rna_baseline.fcl as the active version when the knowledge base is empty."""
+    if RuleBaseVersion.objects.exists():
+        return None
+    return save_version(
+        BASELINE_FILE.read_text(), note="Baseline: the research's nine rules", activate=True
+    )

@@ -1,0 +1,42 @@
+"""The cognitive appraisal's weights and the one formula that uses them.
+
+``C[d] = W_EA·X_EA[d] + W_FKBS·X_FKBS[d] + W_P·X_P[d]`` for each behaviour d.
+"""
+
+import math
+from dataclasses import asdict, dataclass
+
+BEHAVIOURS = ("call", "record", "smile")
+UNITS = ("ea", "fkbs", "p")
+SUM_TOLERANCE = 1e-9
+
+
+class WeightsError(ValueError):
+    """Weights that are not each in [0, 1] or do not sum to 1."""
+
+
+@dataclass(frozen=True)
+class Weights:
+    ea: float = 0.25
+    fkbs: float = 0.5
+    p: float = 0.25
+
+    def __post_init__(self) -> None:
+        labels = {"ea": "W_EA", "fkbs": "W_FKBS", "p": "W_P"}
+        for unit in UNITS:
+            value = getattr(self, unit)
+            if not isinstance(value, int | float) or not math.isfinite(value):
+                raise WeightsError(f"{labels[unit]} must be a number, not {value!r}")
+            if not 0.0 <= value <= 1.0:
+                raise WeightsError(f"{labels[unit]} = {value:g} is outside [0, 1]")
+        total = self.ea + self.fkbs + self.p
+        if abs(total - 1.0) > SUM_TOLERANCE:
+            raise WeightsError(f"W_EA + W_FKBS + W_P must be 1, not {total:.12g}")
+
+    def as_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+    def combine(
+        self, x_ea: dict[str, float], x_fkbs: dict[str, float], x_p: dict[str, float]
+    ) -> dict[str, float]:
+        return {d: self.ea * x_ea[d] + self.fkbs * x_fkbs[d] + self.p * x_p[d] for d in BEHAVIOURS}

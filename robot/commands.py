@@ -1,0 +1,87 @@
+"""Commands to robots: validated, stored, sent once committed, and acknowledged by the robot."""
+
+import datetime
+
+from django.db import transaction
+from django.utils import timezone
+
+from robot import events
+from robot.models import RobotCommand
+from robot.protocol import COMMAND_TTL_S, DEFAULT_COMMAND_TTL_S, command_args, new_message_id
+
+MAX_DRIVE_HOLD_S = 5.0
+CALL_MESSAGE = "I have asked a nurse to come and see you."
+
+
+def issue(
+    robot,
+    name: str,
+    args: dict | None = None,
+    *,
+    hold_s: float | None = None,
+    decision=None,
+    by=None,
+) -> RobotCommand:
+    """Store a command for ``robot`` and send it when the transaction commits.
+
+    ``hold_s`` keeps a drive command in force (resent about 5 times a second) for that long.
+    Raises ``ValueError`` naming the problem for an unknown command or bad arguments.
+    """
+    clean = command_args(name, args or {})
+    now = timezone.now()
+    ttl = COMMAND_TTL_S.get(name, DEFAULT_COMMAND_TTL_S)
+    hold_until = None
+    if name == "drive":
+        hold = min(MAX_DRIVE_HOLD_S, max(0.0, hold_s or 0.0))
+        hold_until = now + datetime.timedelta(seconds=hold)
+    command = RobotCommand.objects.create(
+        key=new_message_id(),
+        robot=robot,
+        name=name,
+        args=clean,
+        created_at=now,
+        expires_at=now + datetime.timedelta(seconds=ttl),
+        hold_until=hold_until,
+        decision=decision,
+        issued_by=by,
+    )
+    transaction.on_commit(lambda: events.send_robot_command(robot.pk, command.key))
+    return command
+
+
+def commands_for_decision(decision) -> list[RobotCommand]:
+    """What the robot must do because of a decision: change face, record, reassure."""
+    changes = decision.changes
+    robot = decision.robot
+    issued = []
+    if "smile" in changes:
+        issued.append(
+            issue(robot, "express", {"expression": decision.expression}, decision=decision)
+        )
+    if "record" in changes:
+        action = "start" if changes["record"] == "started" else "stop"
+        issued.append(issue(robot, "record", {"action": action}, decision=decision))
+    if changes.get("call") == "started":
+        # The robot stays still while the nurses come; it tells the patient they are coming.
+        issued.append(issue(robot, "speak", {"text": CALL_MESSAGE}, decision=decision))
+    return issued
+
+
+def pending_for(robot) -> list[RobotCommand]:
+    """Unacknowledged commands still in force, oldest first: resent when a robot reconnects."""
+    return list(
+        RobotCommand.objects.filter(
+            robot=robot, acked_at__isnull=True, expires_at__gt=timezone.now()
+        ).order_by("created_at")
+    )
+
+
+def acknowledge(robot, key: str) -> bool:
+    return (
+        bool(
+            RobotCommand.objects.filter(robot=robot, key=key, acked_at__isnull=True).update(
+                acked_at=timezone.now()
+            )
+        )
+        or RobotCommand.objects.filter(robot=robot, key=key).exists()
+    )

@@ -1,0 +1,289 @@
+"""The robot's WebSocket (protocol ``rna.v1``, see robot/PROTOCOL.md).
+
+The first message must be ``hello`` with the robot's token. A bad message gets an
+``error`` naming the field and the connection stays up; only a bad token, or no hello in
+time, closes it. Drive commands in force are resent about five times a second, each
+expiring after half a second, so a robot whose link stalls stops by its own deadman.
+"""
+
+import asyncio
+import logging
+import time
+
+from channels.db import database_sync_to_async
+from channels.generic.websocket import AsyncWebsocketConsumer
+from django.conf import settings
+from django.core.cache import cache
+
+from robot import commands, events, link
+from robot.models import Robot
+from robot.protocol import (
+    PROTOCOL,
+    ObservationMessage,
+    ProtocolError,
+    check_jpeg,
+    parse_robot_message,
+    server_message,
+)
+
+logger = logging.getLogger(__name__)
+
+CLOSE_BAD_TOKEN = 4401
+CLOSE_NO_HELLO = 4408
+DRIVE_RESEND_S = 0.2
+DRIVE_TTL_S = 0.5
+SEEN_EVERY_S = 2.0
+FAILURES_BEFORE_DELAY = 3
+MAX_FAILURE_DELAY_S = 30.0
+FAILURE_WINDOW_S = 600
+
+
+@database_sync_to_async
+def _authenticate(serial: str, token: str) -> Robot | None:
+    robot = Robot.authenticate(token)
+    return robot if robot is not None and robot.serial == serial else None
+
+
+def _failure_delay(address: str) -> float:
+    """Seconds to wait before answering a failed sign-in from ``address``: doubling after 3."""
+    key = f"robot-auth-failures:{address}"
+    cache.add(key, 0, FAILURE_WINDOW_S)
+    failures = cache.incr(key)
+    if failures <= FAILURES_BEFORE_DELAY:
+        return 0.0
+    return min(MAX_FAILURE_DELAY_S, 0.5 * 2 ** (failures - FAILURES_BEFORE_DELAY - 1))
+
+
+class RobotConsumer(AsyncWebsocketConsumer):
+    robot: Robot | None = None
+    session = None
+    visit = None
+    group_name: str | None = None
+    awaiting_frame: ObservationMessage | None = None
+    drive_task: asyncio.Task | None = None
+    hello_timer: asyncio.TimerHandle | None = None
+
+    async def connect(self):
+        offered = self.scope.get("subprotocols") or []
+        if offered and PROTOCOL not in offered:
+            await self.close(code=4400)
+            return
+        self.seq = 0
+        self.last_seen_write = 0.0
+        await self.accept(PROTOCOL if offered else None)
+        self.hello_timer = asyncio.get_running_loop().call_later(
+            settings.ROBOT_HELLO_TIMEOUT_S, lambda: asyncio.ensure_future(self._no_hello())
+        )
+
+    async def _no_hello(self):
+        if self.robot is None:
+            await self.send_error(ProtocolError("no_hello", "no hello in time; closing"))
+            await self.close(code=CLOSE_NO_HELLO)
+
+    async def disconnect(self, code):
+        if self.hello_timer is not None:
+            self.hello_timer.cancel()
+        self._stop_driving()
+        if self.group_name:
+            await self.channel_layer.group_discard(self.group_name, self.channel_name)
+        if self.session is not None:
+            await database_sync_to_async(link.end_session)(self.session.pk)
+            await events.announce_presence(
+                self.robot.ward_id, self.robot.pk, self.robot.name, False
+            )
+            logger.info("robot %s disconnected (code %s)", self.robot.serial, code)
+
+    # ------------------------------------------------------------------ incoming
+
+    async def receive(self, text_data=None, bytes_data=None):
+        try:
+            if bytes_data is not None:
+                await self._receive_frame(bytes_data)
+            else:
+                await self._receive_text(text_data)
+        except ProtocolError as error:
+            await self.send_error(error)
+        except Exception:
+            logger.exception("robot link: message could not be handled")
+            await self.send_error(ProtocolError("server_error", "the server could not handle it"))
+
+    async def _receive_text(self, text: str):
+        if len(text.encode()) > settings.ROBOT_MAX_MESSAGE_BYTES:
+            await self._drop_awaited_frame()
+            raise ProtocolError(
+                "message_too_large",
+                f"messages are limited to {settings.ROBOT_MAX_MESSAGE_BYTES} bytes",
+            )
+        try:
+            message = parse_robot_message(text)
+        finally:
+            await self._drop_awaited_frame()
+        if self.robot is None and message.op != "hello":
+            raise ProtocolError(
+                "not_authenticated", "send hello with the robot's token first", "op", message.id
+            )
+        await getattr(self, f"on_{message.op}")(message)
+        await self._note_seen()
+
+    async def _drop_awaited_frame(self):
+        """A text message came where a frame was announced: keep the readings, say so."""
+        if self.awaiting_frame is None:
+            return
+        header, self.awaiting_frame = self.awaiting_frame, None
+        await self._store(header, None)
+        await self.send_error(
+            ProtocolError(
+                "frame_missing",
+                "the observation announced a frame but the next message was not binary; "
+                "its readings were kept without the frame",
+                "frame",
+                header.id,
+            )
+        )
+
+    async def _receive_frame(self, data: bytes):
+        if self.awaiting_frame is None:
+            raise ProtocolError(
+                "unexpected_binary",
+                "a binary message must follow an observation that announces a frame",
+            )
+        header, self.awaiting_frame = self.awaiting_frame, None
+        try:
+            await database_sync_to_async(check_jpeg, thread_sensitive=False)(
+                data, settings.ROBOT_MAX_FRAME_BYTES
+            )
+        except ProtocolError as error:
+            error.ref = header.id
+            error.message += "; the observation's readings were kept without it"
+            await self._store(header, None)
+            raise
+        await self._store(header, data)
+
+    async def on_hello(self, message):
+        if self.robot is not None:
+            raise ProtocolError(
+                "already_authenticated", "this connection already said hello", "op", message.id
+            )
+        address = (self.scope.get("client") or ["?"])[0]
+        robot = await _authenticate(message.robot, message.token)
+        if robot is None:
+            delay = await database_sync_to_async(_failure_delay)(address)
+            logger.warning("robot sign-in refused: serial %r from %s", message.robot, address)
+            await asyncio.sleep(delay)
+            await self.send_error(
+                ProtocolError("bad_token", "unknown robot or revoked token", "token", message.id)
+            )
+            await self.close(code=CLOSE_BAD_TOKEN)
+            return
+        self.hello_timer.cancel()
+        self.robot = robot
+        self.session = await database_sync_to_async(link.start_session)(
+            robot, message.session, address, message.capabilities.model_dump()
+        )
+        self.visit = await database_sync_to_async(link.open_visit)(robot)
+        self.group_name = events.robot_group(robot.pk)
+        await self.channel_layer.group_add(self.group_name, self.channel_name)
+        await self.send_message(
+            "welcome",
+            ref=message.id,
+            session=self.session.key,
+            protocol=PROTOCOL,
+            heartbeat_s=5,
+            max_frame_bytes=settings.ROBOT_MAX_FRAME_BYTES,
+            visit=self.visit.pk if self.visit else None,
+        )
+        await events.announce_presence(robot.ward_id, robot.pk, robot.name, True)
+        for payload in await database_sync_to_async(link.pending_payloads)(robot):
+            await self._send_command(payload)
+        logger.info(
+            "robot %s connected from %s (session %s)", robot.serial, address, self.session.key[:8]
+        )
+
+    async def on_visit(self, message):
+        if message.action == "start":
+            self.visit = await database_sync_to_async(link.start_visit)(self.robot, message.patient)
+        else:
+            await database_sync_to_async(link.end_visit)(self.robot)
+            self.visit = None
+        await self.send_message("ack", ref=message.id, visit=self.visit.pk if self.visit else None)
+
+    async def on_observation(self, message):
+        if self.visit is None:
+            raise ProtocolError(
+                "no_visit", "start a visit with a patient before observing", "op", message.id
+            )
+        if message.frame != "none":
+            self.awaiting_frame = message
+            return
+        await self._store(message, None)
+
+    async def _store(self, message, jpeg: bytes | None):
+        observation = await database_sync_to_async(link.store_observation)(
+            self.robot, self.session, self.visit, message, jpeg
+        )
+        await self.send_message("ack", ref=message.id, observation=observation.pk)
+
+    async def on_telemetry(self, message):
+        fields = message.model_dump(
+            include={"battery", "kickstand", "pole_height", "rtt_ms"}, exclude_none=True
+        )
+        await database_sync_to_async(link.update_telemetry)(self.robot.pk, fields)
+
+    async def on_ack(self, message):
+        known = await database_sync_to_async(commands.acknowledge)(self.robot, message.command)
+        if not known:
+            raise ProtocolError(
+                "unknown_command",
+                f"no command {message.command!r} for this robot",
+                "command",
+                message.id,
+            )
+
+    async def on_heartbeat(self, message):
+        await self.send_message("heartbeat", ref=message.id)
+
+    async def _note_seen(self):
+        now = time.monotonic()
+        if self.session is not None and now - self.last_seen_write >= SEEN_EVERY_S:
+            self.last_seen_write = now
+            await database_sync_to_async(link.seen)(self.robot.pk, self.session.pk)
+
+    # ------------------------------------------------------------------ outgoing
+
+    async def send_message(self, op: str, **fields):
+        self.seq += 1
+        await self.send(text_data=server_message(op, self.seq, **fields))
+
+    async def send_error(self, error: ProtocolError):
+        await self.send_message(
+            "error", code=error.code, message=error.message, field=error.field, ref=error.ref
+        )
+
+    async def robot_command(self, event):
+        """A command stored for this robot (group ``robot-<id>``)."""
+        payload = await database_sync_to_async(link.command_payload)(
+            self.robot.pk, event["command"]
+        )
+        if payload is not None:
+            await self._send_command(payload)
+
+    async def _send_command(self, payload: dict):
+        if payload["name"] in ("drive", "stop"):
+            self._stop_driving()
+        if payload["name"] == "drive" and payload["hold_until"]:
+            self.drive_task = asyncio.ensure_future(self._keep_driving(payload))
+            return
+        await self.send_message("command", command=payload)
+
+    async def _keep_driving(self, payload: dict):
+        while True:
+            now = time.time()
+            await self.send_message("command", command={**payload, "expires_at": now + DRIVE_TTL_S})
+            if now + DRIVE_RESEND_S >= payload["hold_until"]:
+                return
+            await asyncio.sleep(DRIVE_RESEND_S)
+
+    def _stop_driving(self):
+        if self.drive_task is not None:
+            self.drive_task.cancel()
+            self.drive_task = None

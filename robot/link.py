@@ -1,0 +1,143 @@
+"""What the robot link does with the database: plain functions the consumer calls in a thread."""
+
+import datetime
+import uuid
+
+from django.conf import settings
+from django.core.files.base import ContentFile
+from django.db import IntegrityError, transaction
+from django.utils import timezone
+
+from robot import commands
+from robot.models import Observation, Patient, Robot, RobotCommand, RobotSession, Visit
+from robot.protocol import ObservationMessage, ProtocolError, pcm_level_db
+from robot.queue import enqueue
+from robot.tasks import process_observation
+
+
+def start_session(robot: Robot, resume_key: str | None, address: str, capabilities: dict):
+    """The robot's session: resumed when it reconnects in time with its key, else a new one."""
+    now = timezone.now()
+    horizon = now - datetime.timedelta(seconds=settings.ROBOT_SESSION_RESUME_S)
+    session = None
+    if resume_key:
+        session = (
+            RobotSession.objects.filter(robot=robot, key=resume_key)
+            .exclude(ended_at__lt=horizon)
+            .first()
+        )
+    if session is None:
+        session = RobotSession(robot=robot, key=uuid.uuid4().hex)
+    session.ended_at = None
+    session.last_seen = now
+    session.address = address
+    session.capabilities = capabilities
+    session.save()
+    Robot.objects.filter(pk=robot.pk).update(last_seen=now)
+    return session
+
+
+def end_session(session_id: int) -> None:
+    RobotSession.objects.filter(pk=session_id).update(ended_at=timezone.now())
+
+
+def seen(robot_id: int, session_id: int) -> None:
+    now = timezone.now()
+    Robot.objects.filter(pk=robot_id).update(last_seen=now)
+    RobotSession.objects.filter(pk=session_id).update(last_seen=now)
+
+
+def open_visit(robot: Robot) -> Visit | None:
+    return Visit.objects.filter(robot=robot, ended_at__isnull=True).order_by("-started_at").first()
+
+
+@transaction.atomic
+def start_visit(robot: Robot, hospital_id: str | None) -> Visit:
+    if not hospital_id:
+        raise ProtocolError("bad_message", "patient: a visit starts with the patient's identifier")
+    patient = Patient.objects.filter(
+        hospital_id=hospital_id.strip().upper(), ward_id=robot.ward_id
+    ).first()
+    if patient is None:
+        raise ProtocolError(
+            "unknown_patient", f"no patient {hospital_id!r} on this robot's ward", "patient"
+        )
+    Visit.objects.filter(robot=robot, ended_at__isnull=True).update(ended_at=timezone.now())
+    return Visit.objects.create(robot=robot, patient=patient)
+
+
+def end_visit(robot: Robot) -> int:
+    return Visit.objects.filter(robot=robot, ended_at__isnull=True).update(ended_at=timezone.now())
+
+
+def store_observation(
+    robot: Robot,
+    session: RobotSession,
+    visit: Visit,
+    message: ObservationMessage,
+    jpeg: bytes | None,
+) -> Observation:
+    """Store one observation and queue it for cognition once committed."""
+    sound_db = message.sound_db
+    if sound_db is None and message.pcm is not None:
+        sound_db = pcm_level_db(message.pcm, settings.ROBOT_MIC_CALIBRATION_DB)
+    emotions = {
+        modality: {**estimate.model_dump(), "source": "client"}
+        for modality, estimate in message.emotions.items()
+    }
+    observation = Observation(
+        robot=robot,
+        visit=visit,
+        session=session,
+        seq=message.seq,
+        ts=datetime.datetime.fromtimestamp(message.ts, tz=datetime.UTC),
+        sound_db=sound_db,
+        head_pitch=message.head_pitch,
+        distance_cm=message.distance_cm,
+        user_action=message.action or "",
+        emotions=emotions,
+        environment=dict(message.environment),
+        frame_kind=message.frame if jpeg else "",
+    )
+    try:
+        with transaction.atomic():
+            if jpeg:
+                observation.frame.save(
+                    f"{robot.serial}-{message.seq}.jpg", ContentFile(jpeg), save=False
+                )
+            observation.save()
+            enqueue(process_observation, observation.pk)
+    except IntegrityError:
+        if observation.frame:
+            observation.frame.delete(save=False)
+        raise ProtocolError(
+            "duplicate", f"observation seq {message.seq} was already received", "seq", message.id
+        ) from None
+    return observation
+
+
+def command_payload(robot_id: int, key: str) -> dict | None:
+    """The command as sent to the robot, or None when it is not the robot's or has expired."""
+    command = RobotCommand.objects.filter(robot_id=robot_id, key=key).first()
+    if command is None or command.expires_at <= timezone.now():
+        return None
+    RobotCommand.objects.filter(pk=command.pk, sent_at__isnull=True).update(sent_at=timezone.now())
+    return {
+        "id": command.key,
+        "name": command.name,
+        "args": command.args,
+        "expires_at": command.expires_at.timestamp(),
+        "hold_until": command.hold_until.timestamp() if command.hold_until else None,
+    }
+
+
+def pending_payloads(robot: Robot) -> list[dict]:
+    return [
+        payload
+        for command in commands.pending_for(robot)
+        if (payload := command_payload(robot.pk, command.key))
+    ]
+
+
+def update_telemetry(robot_id: int, fields: dict) -> None:
+    Robot.objects.filter(pk=robot_id).update(last_seen=timezone.now(), **fields)

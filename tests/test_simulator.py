@@ -1,0 +1,120 @@
+"""The simulated robot: a real WebSocket client that drives the whole loop against a live server."""
+
+import asyncio
+import math
+import time
+
+import pytest
+from django.conf import settings
+
+from dashboard.roles import sync_roles
+from robot.cognition.knowledge import ensure_baseline
+from robot.models import Decision, Observation, Patient, Robot, RobotCommand, Ward
+from robot.scenarios import DISTRESSED, SCENARIOS, Phase, Scenario
+from robot.simulator import SimulatedBase, SimulatedRobot
+from tests.live import LiveServerTestCase
+from tests.workers import real_worker
+
+
+def test_the_base_stops_by_its_deadman_when_drive_commands_go_stale():
+    base = SimulatedBase(updated_at=100.0)
+    base.drive(throttle=1.0, turn=0.0, expires_at=100.5, now=100.0)
+    base.tick(102.0)
+    assert base.x == pytest.approx(25.0)  # half a second at 50 cm/s, then stopped
+    assert not base.moving
+    base.tick(105.0)
+    assert base.x == pytest.approx(25.0)
+
+
+def test_a_fresh_drive_command_keeps_the_base_moving():
+    base = SimulatedBase(updated_at=0.0)
+    for step in range(10):
+        now = step * 0.2
+        base.drive(throttle=0.5, turn=0.0, expires_at=now + 0.5, now=now)
+    base.tick(2.0)
+    assert base.x == pytest.approx(0.5 * 50 * 2.0)
+    assert base.kickstand == "retracted"
+
+
+def test_stop_halts_the_base_at_once():
+    base = SimulatedBase(updated_at=0.0)
+    base.drive(throttle=1.0, turn=0.0, expires_at=0.5, now=0.0)
+    base.stop(0.1)
+    base.tick(1.0)
+    assert base.x == pytest.approx(5.0)
+
+
+def test_the_scenarios_named_in_the_product_exist_and_follow_their_timeline():
+    assert {
+        "calm",
+        "distressed",
+        "happy_visit",
+        "looking_down",
+        "noisy_room",
+        "connection_loss",
+    } <= set(SCENARIOS)
+    distressed = SCENARIOS["distressed"]
+    assert distressed.at(5).face == "calm"
+    assert distressed.at(15).face == "distressed"
+    assert distressed.at(45).face == "calm"
+    assert distressed.at(75, loop=True).face == "distressed"
+    assert not SCENARIOS["connection_loss"].at(6).connected
+
+
+FAST_DISTRESS = Scenario("test", "distressed from the first frame", (Phase(math.inf, DISTRESSED),))
+
+
+class SimulatorAgainstALiveServer(LiveServerTestCase):
+    """Live daphne in its own process; tasks in-process, or on a real worker with REDIS_URL."""
+
+    def setUp(self):
+        sync_roles()
+        ensure_baseline()
+        ward = Ward.objects.create(name="Ward 7")
+        self.robot = Robot.objects.create(name="R7", serial="D2-0007", ward=ward)
+        self.token = self.robot.issue_token()
+        self.patient = Patient.objects.create(
+            hospital_id="MRN-7007",
+            full_name="Ada Byrne",
+            date_of_birth="1950-01-01",
+            ward=ward,
+            room="7",
+            assigned_robot=self.robot,
+        )
+
+    def stream(self, seconds: float):
+        url = f"{self.live_server_ws_url}/ws/robot/"
+        simulated = SimulatedRobot(
+            url,
+            self.robot.serial,
+            self.token,
+            self.patient.hospital_id,
+            FAST_DISTRESS,
+            fps=5,
+            say=lambda line: None,
+        )
+        return asyncio.run(simulated.run(seconds))
+
+    def wait_for_decisions(self, count: int, timeout: float = 20) -> None:
+        deadline = time.monotonic() + timeout
+        while Decision.objects.count() < count and time.monotonic() < deadline:
+            time.sleep(0.1)
+
+    def test_the_simulator_drives_the_full_loop_to_decisions_and_commands(self):
+        if settings.TASKS_IN_PROCESS:
+            tally = self.stream(4.0)
+            self.wait_for_decisions(tally.observations)
+        else:
+            with real_worker(settings.CELERY_BROKER_URL, ["perception"]):
+                tally = self.stream(4.0)
+                self.wait_for_decisions(tally.observations)
+        assert tally.observations >= 18
+        assert tally.errors == []
+        assert Observation.objects.count() == tally.observations
+        assert Decision.objects.count() == tally.observations
+        assert Decision.objects.filter(call_raised=True).count() == 1
+        names = [command["name"] for command in tally.commands]
+        assert "speak" in names and "record" in names
+        assert tally.recording is True
+        acked = RobotCommand.objects.filter(acked_at__isnull=False).count()
+        assert acked == RobotCommand.objects.count() == len(tally.commands)
