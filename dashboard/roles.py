@@ -23,7 +23,12 @@ _SEE_WARDS = [
     "robot.view_observation",
     "robot.view_decision",
 ]
-_CARE_FOR_PATIENTS = ["robot.add_patient", "robot.change_patient"]
+_CARE_FOR_PATIENTS = [
+    "robot.add_patient",
+    "robot.change_patient",
+    "robot.view_recording",
+    "robot.command_robot",
+]
 _SHAPE_KNOWLEDGE = [
     "robot.view_rulebaseversion",
     "robot.add_rulebaseversion",

@@ -11,7 +11,15 @@ urlpatterns = [
     path("patients/new/", views.patient_create, name="dashboard-patient-new"),
     path("patients/<int:pk>/", views.patient_detail, name="dashboard-patient"),
     path("patients/<int:pk>/edit/", views.patient_edit, name="dashboard-patient-edit"),
+    path(
+        "patients/<int:pk>/visits/<int:visit_id>/recording/",
+        views.recording,
+        name="dashboard-recording",
+    ),
+    path("frames/<int:observation_id>.jpg", views.recorded_frame, name="dashboard-frame"),
     path("robots/", views.robot_list, name="dashboard-robots"),
+    path("robots/<int:pk>/", views.robot_detail, name="dashboard-robot"),
+    path("robots/<int:pk>/command/", views.robot_command, name="dashboard-robot-command"),
     path("robots/<int:pk>/token/", views.robot_token_new, name="dashboard-robot-token-new"),
     path(
         "robots/<int:pk>/token/revoke/",

@@ -1,12 +1,15 @@
 from django.contrib import messages
 from django.contrib.auth.decorators import login_required, permission_required
-from django.db.models import Count, Q
+from django.db.models import Count, Exists, OuterRef, Q
+from django.http import FileResponse
 from django.shortcuts import get_object_or_404, redirect, render
+from django.urls import reverse
 from django.views.decorators.cache import never_cache
 from django.views.decorators.http import require_POST
 
 from dashboard.forms import PatientForm
-from robot.models import Patient, Robot, Ward
+from robot import commands
+from robot.models import Observation, Patient, Robot, RobotSession, Visit, Ward
 
 
 def _can(perm: str):
@@ -33,7 +36,7 @@ def ward_detail(request, pk):
     return render(
         request,
         "dashboard/ward_detail.html",
-        {"ward": ward, "patients": patients, "robots": ward.robots.all()},
+        {"ward": ward, "patients": patients, "robots": _robots().filter(ward=ward)},
     )
 
 
@@ -58,7 +61,42 @@ def patient_list(request):
 @_can("robot.view_patient")
 def patient_detail(request, pk):
     patient = get_object_or_404(Patient.objects.select_related("ward", "assigned_robot"), pk=pk)
-    return render(request, "dashboard/patient_detail.html", {"patient": patient})
+    recordings = None
+    if request.user.has_perm("robot.view_recording"):
+        kept = Count("observations", filter=~Q(observations__frame=""))
+        recordings = (
+            patient.visits.select_related("robot").annotate(frames=kept).filter(frames__gt=0)
+        )
+    return render(
+        request, "dashboard/patient_detail.html", {"patient": patient, "recordings": recordings}
+    )
+
+
+@_can("robot.view_recording")
+def recording(request, pk, visit_id):
+    visit = get_object_or_404(
+        Visit.objects.select_related("patient", "robot"), pk=visit_id, patient_id=pk
+    )
+    frames = [
+        {
+            "url": reverse("dashboard-frame", args=[observation.pk]),
+            "ts": observation.ts.timestamp(),
+            "sound_db": observation.sound_db,
+            "call": decision.appraisal["call"] if decision else None,
+            "actions": decision.actions if decision else [],
+        }
+        for observation in visit.observations.exclude(frame="").select_related("decision")
+        for decision in [getattr(observation, "decision", None)]
+    ]
+    return render(request, "dashboard/recording.html", {"visit": visit, "frames": frames})
+
+
+@_can("robot.view_recording")
+def recorded_frame(request, observation_id):
+    observation = get_object_or_404(Observation.objects.exclude(frame=""), pk=observation_id)
+    response = FileResponse(observation.frame.open("rb"), content_type="image/jpeg")
+    response["Cache-Control"] = "private, no-store"
+    return response
 
 
 @_can("robot.add_patient")
@@ -82,10 +120,60 @@ def patient_edit(request, pk):
     return render(request, "dashboard/patient_form.html", {"form": form, "patient": patient})
 
 
+def _robots():
+    open_sessions = RobotSession.objects.filter(robot=OuterRef("pk"), ended_at__isnull=True)
+    return Robot.objects.select_related("ward").annotate(online=Exists(open_sessions))
+
+
 @_can("robot.view_robot")
 def robot_list(request):
-    robots = Robot.objects.select_related("ward")
-    return render(request, "dashboard/robot_list.html", {"robots": robots})
+    return render(request, "dashboard/robot_list.html", {"robots": _robots()})
+
+
+@_can("robot.view_robot")
+def robot_detail(request, pk):
+    robot = get_object_or_404(_robots(), pk=pk)
+    commands = robot.commands.select_related("issued_by")[:50]
+    unacknowledged = robot.commands.filter(acked_at__isnull=True).count()
+    return render(
+        request,
+        "dashboard/robot_detail.html",
+        {"robot": robot, "robots": [robot], "commands": commands, "unacknowledged": unacknowledged},
+    )
+
+
+# What a nurse or an operator can ask of a robot from its page.
+ROBOT_ACTIONS = {
+    "approach": ("approach", {"distance_cm": 60}),
+    "stop": ("stop", {}),
+    "record-start": ("record", {"action": "start"}),
+    "record-stop": ("record", {"action": "stop"}),
+    "smile": ("express", {"expression": "smile"}),
+    "neutral": ("express", {"expression": "neutral"}),
+    "kickstand-deploy": ("kickstand", {"action": "deploy"}),
+    "kickstand-retract": ("kickstand", {"action": "retract"}),
+}
+
+
+@require_POST
+@_can("robot.command_robot")
+def robot_command(request, pk):
+    robot = get_object_or_404(Robot, pk=pk)
+    action = request.POST.get("action", "")
+    if action == "speak":
+        name, args = "speak", {"text": request.POST.get("text", "").strip()}
+    elif action in ROBOT_ACTIONS:
+        name, args = ROBOT_ACTIONS[action]
+    else:
+        messages.error(request, f"Unknown action {action!r}.")
+        return redirect("dashboard-robot", pk=robot.pk)
+    try:
+        commands.issue(robot, name, args, by=request.user)
+    except ValueError as error:
+        messages.error(request, f"Not sent: {error}")
+    else:
+        messages.success(request, f"Sent {name} to {robot.name}.")
+    return redirect("dashboard-robot", pk=robot.pk)
 
 
 @require_POST

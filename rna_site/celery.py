@@ -26,6 +26,9 @@ def create_app(name: str = "rna") -> Celery:
     app.conf.task_queues = [Queue(queue) for queue in QUEUES]
     app.conf.task_default_queue = "default"
     app.conf.task_routes = TASK_ROUTES
+    app.conf.beat_schedule = {
+        "purge-expired-recordings": {"task": "robot.purge_recordings", "schedule": 24 * 3600},
+    }
     app.autodiscover_tasks()
     return app
 

@@ -6,6 +6,7 @@ PostgreSQL; ``REDIS_URL`` moves the channel layer and the Celery broker to Redis
 several ASGI servers and Celery workers on any number of machines share one state.
 """
 
+import os
 import secrets
 from pathlib import Path
 
@@ -111,8 +112,9 @@ def _databases() -> dict:
                     "timeout": 20,
                     "init_command": "PRAGMA journal_mode=WAL;",
                 },
-                # A file, not memory, so live-server tests with real WebSockets can share it.
-                "TEST": {"NAME": DATA_DIR / "test.sqlite3"},
+                # A file, not memory, so live-server tests with real WebSockets can share it;
+                # one per test run, so two runs on one machine never write the same file.
+                "TEST": {"NAME": DATA_DIR / f"test-{os.getpid()}.sqlite3"},
             }
         }
     try:
@@ -191,6 +193,8 @@ ROBOT_MAX_FRAME_BYTES = env_int("RNA_MAX_FRAME_BYTES", 512 * 1024, minimum=1024)
 ROBOT_MAX_MESSAGE_BYTES = env_int("RNA_MAX_MESSAGE_BYTES", 256 * 1024, minimum=1024)
 ROBOT_HELLO_TIMEOUT_S = env_int("RNA_HELLO_TIMEOUT_S", 10, minimum=1)
 ROBOT_SESSION_RESUME_S = env_int("RNA_SESSION_RESUME_S", 300, minimum=0)
+# Frames kept in a visit's recording (consenting patients only) are deleted after this many days.
+RECORDING_RETENTION_DAYS = env_int("RNA_RECORDING_RETENTION_DAYS", 30, minimum=1)
 # Sound level in dB SPL of a full-scale sine on the robot's microphone.
 ROBOT_MIC_CALIBRATION_DB = env_int("RNA_MIC_CALIBRATION_DB", 90, minimum=0)
 

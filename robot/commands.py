@@ -6,7 +6,7 @@ from django.db import transaction
 from django.utils import timezone
 
 from robot import events
-from robot.models import RobotCommand
+from robot.models import Robot, RobotCommand, Visit
 from robot.protocol import COMMAND_TTL_S, DEFAULT_COMMAND_TTL_S, command_args, new_message_id
 
 MAX_DRIVE_HOLD_S = 5.0
@@ -45,6 +45,17 @@ def issue(
         decision=decision,
         issued_by=by,
     )
+    if name == "approach":
+        # The server steers the approach frame by frame (robot.approach) until in the band.
+        Robot.objects.filter(pk=robot.pk).update(approach_target_cm=clean["distance_cm"])
+    elif name == "stop" and by is not None:
+        # A person's stop ends an approach; the approach's own stops (no face in view) do not.
+        Robot.objects.filter(pk=robot.pk).update(approach_target_cm=None)
+    if name == "record" and decision is None:
+        # An operator's record command holds for the visit, whatever cognition decides.
+        Visit.objects.filter(robot=robot, ended_at__isnull=True).update(
+            recording_requested=clean["action"] == "start"
+        )
     transaction.on_commit(lambda: events.send_robot_command(robot.pk, command.key))
     return command
 

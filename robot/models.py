@@ -49,9 +49,13 @@ class Robot(models.Model):
     kickstand = models.CharField(max_length=10, blank=True, editable=False)
     pole_height = models.FloatField(null=True, blank=True, editable=False, help_text="0 to 1")
     rtt_ms = models.FloatField("round trip (ms)", null=True, blank=True, editable=False)
+    approach_target_cm = models.FloatField(
+        null=True, blank=True, editable=False, help_text="Set while approaching a patient."
+    )
 
     class Meta:
         ordering = ["name"]
+        permissions = [("command_robot", "Can send commands to a robot")]
 
     def __str__(self) -> str:
         return f"{self.name} ({self.serial})"
@@ -152,6 +156,9 @@ class Visit(models.Model):
     patient = models.ForeignKey(Patient, on_delete=models.PROTECT, related_name="visits")
     started_at = models.DateTimeField(default=timezone.now)
     ended_at = models.DateTimeField(null=True, blank=True)
+    recording_requested = models.BooleanField(
+        default=False, help_text="An operator asked the robot to record this visit."
+    )
 
     class Meta:
         ordering = ["-started_at"]
@@ -160,6 +167,9 @@ class Visit(models.Model):
         return (
             f"{self.robot.name} with {self.patient.full_name} from {self.started_at:%Y-%m-%d %H:%M}"
         )
+
+    def get_recording_url(self) -> str:
+        return reverse("dashboard-recording", args=[self.patient_id, self.pk])
 
 
 class RobotSession(models.Model):
@@ -248,6 +258,7 @@ class Observation(models.Model):
     class Meta:
         ordering = ["ts", "seq"]
         indexes = [models.Index(fields=["visit", "ts"])]
+        permissions = [("view_recording", "Can see and play the recorded frames of visits")]
         constraints = [
             models.UniqueConstraint(
                 fields=["session", "seq"],

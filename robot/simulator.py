@@ -14,9 +14,12 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import cv2
+import numpy as np
 import websockets
 from skimage import data as sample_images
 
+from robot.approach import AVERAGE_FACE_WIDTH_CM
+from robot.perception.faces import largest_face
 from robot.protocol import PROTOCOL
 from robot.scenarios import FACES, Scenario
 
@@ -26,11 +29,33 @@ SPEED_CM_S = 50.0
 TURN_DEG_S = 90.0
 
 
-def face_jpeg(width: int = 160) -> bytes:
-    rgb = sample_images.astronaut()[0:220, 140:340]
-    height = round(width * rgb.shape[0] / rgb.shape[1])
-    small = cv2.resize(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), (width, height))
-    return cv2.imencode(".jpg", small, [cv2.IMWRITE_JPEG_QUALITY, 85])[1].tobytes()
+class FaceCamera:
+    """The robot's camera looking at the patient: a real face photograph, as large in the frame
+    as a 14 cm wide face at that distance would be through a lens of the given field of view."""
+
+    def __init__(self, width: int = 640, height: int = 480, fov_deg: float = 60.0):
+        self.width, self.height, self.fov_deg = width, height, fov_deg
+        photo = cv2.cvtColor(sample_images.astronaut(), cv2.COLOR_RGB2BGR)
+        x, y, w, h = largest_face(photo)
+        # The face and a margin around it, so the detector sees a head, not a cut-out.
+        top, left = max(0, y - h // 2), max(0, x - w // 2)
+        self.portrait = photo[top : y + h + h // 2, left : x + w + w // 2]
+        self.face_fraction = w / self.portrait.shape[1]
+
+    def jpeg(self, distance_cm: float) -> bytes:
+        focal_px = (self.width / 2) / math.tan(math.radians(self.fov_deg) / 2)
+        face_px = focal_px * AVERAGE_FACE_WIDTH_CM / max(10.0, distance_cm)
+        scale = face_px / (self.face_fraction * self.portrait.shape[1])
+        portrait = cv2.resize(self.portrait, None, fx=scale, fy=scale)
+        frame = np.full((self.height, self.width, 3), 200, np.uint8)
+        ph, pw = portrait.shape[:2]
+        top, left = (self.height - ph) // 2, (self.width - pw) // 2
+        # Paste the part of the portrait that fits (a face very close overflows the frame).
+        fy, fx = max(0, -top), max(0, -left)
+        ty, tx = max(0, top), max(0, left)
+        h, w = min(ph - fy, self.height - ty), min(pw - fx, self.width - tx)
+        frame[ty : ty + h, tx : tx + w] = portrait[fy : fy + h, fx : fx + w]
+        return cv2.imencode(".jpg", frame, [cv2.IMWRITE_JPEG_QUALITY, 80])[1].tobytes()
 
 
 @dataclass
@@ -95,6 +120,7 @@ class SimulatedRobot:
         fps: float = 5.0,
         loop: bool = False,
         say: Callable[[str], None] = print,
+        distance_cm: float = 60.0,
     ):
         self.url, self.serial, self.token, self.patient = url, serial, token, patient
         self.scenario, self.fps, self.loop, self.say = scenario, fps, loop, say
@@ -102,14 +128,18 @@ class SimulatedRobot:
         self.tally = Tally()
         self.session: str | None = None
         self.seq = 0
-        self.frame = face_jpeg()
+        self.camera = FaceCamera()
+        # The patient sits straight ahead; the base drives along x towards them.
+        self.patient_x = distance_cm
 
-    async def run(self, seconds: float) -> Tally:
-        """Stream for ``seconds`` (0: for ever), reconnecting with backoff when the link fails."""
+    async def run(self, seconds: float, until: Callable[["SimulatedRobot"], bool] | None = None):
+        """Stream for ``seconds`` (0: for ever) or until ``until(self)`` holds, reconnecting with
+        backoff when the link fails; returns the tally."""
+        self.until = until or (lambda robot: False)
         started = time.monotonic()
         deadline = started + seconds if seconds > 0 else math.inf
         backoff = MIN_BACKOFF_S
-        while time.monotonic() < deadline:
+        while time.monotonic() < deadline and not self.until(self):
             reading = self.scenario.at(time.monotonic() - started, self.loop)
             if not reading.connected:
                 await asyncio.sleep(1 / self.fps)
@@ -130,7 +160,7 @@ class SimulatedRobot:
             receiver = asyncio.ensure_future(self._receive(socket))
             try:
                 next_frame = time.monotonic()
-                while time.monotonic() < deadline and not receiver.done():
+                while time.monotonic() < deadline and not receiver.done() and not self.until(self):
                     t = time.monotonic() - started
                     reading = self.scenario.at(t, self.loop)
                     if not reading.connected:
@@ -169,6 +199,10 @@ class SimulatedRobot:
         if not welcome.get("visit"):
             await self._send(socket, "visit", action="start", patient=self.patient)
 
+    @property
+    def distance_cm(self) -> float:
+        return math.hypot(self.patient_x - self.base.x, self.base.y)
+
     async def _observe(self, socket, reading) -> None:
         emotions = {}
         if reading.face:
@@ -176,16 +210,15 @@ class SimulatedRobot:
         await self._send(
             socket,
             "observation",
-            frame="face",
+            frame="frame",
             sound_db=reading.sound_db,
             head_pitch=reading.head_pitch,
             action=reading.action,
             emotions=emotions,
-            distance_cm=60.0,
         )
-        await socket.send(self.frame)
-        self.tally.observations += 1
         self.base.tick(time.time())
+        await socket.send(self.camera.jpeg(self.distance_cm))
+        self.tally.observations += 1
 
     async def _receive(self, socket) -> None:
         async for raw in socket:

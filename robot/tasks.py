@@ -6,7 +6,9 @@ from celery import shared_task
 from django.db import DatabaseError
 from django.utils import timezone
 
+from robot.approach import guide
 from robot.cognition.pipeline import decide
+from robot.recording import purge_expired
 
 
 @shared_task(name="robot.ping")
@@ -27,5 +29,12 @@ def ping() -> dict:
 )
 def process_observation(observation_id: int) -> int | None:
     """Perceive and decide on one stored observation; safe to run again (acks_late)."""
+    guide(observation_id)
     decision = decide(observation_id)
     return decision.pk if decision else None
+
+
+@shared_task(name="robot.purge_recordings")
+def purge_recordings() -> int:
+    """Delete recorded frames past the retention period (run daily, e.g. by celery beat)."""
+    return purge_expired()

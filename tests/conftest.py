@@ -134,3 +134,22 @@ def visit(patient, robot, baseline):
     from robot.models import Visit
 
     return Visit.objects.create(robot=robot, patient=patient)
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _media_in_a_temporary_folder(tmp_path_factory):
+    # Session-wide, so live servers forked by tests and worker threads share one folder.
+    from django.conf import settings
+    from django.test import override_settings
+
+    media = override_settings(
+        MEDIA_ROOT=tmp_path_factory.mktemp("media"),
+        # Pages find static files where they lie; the hashed manifest is collectstatic's.
+        STORAGES={
+            **settings.STORAGES,
+            "staticfiles": {"BACKEND": "django.contrib.staticfiles.storage.StaticFilesStorage"},
+        },
+    )
+    media.enable()
+    yield
+    media.disable()

@@ -162,3 +162,34 @@ def test_every_decision_records_its_inputs_weights_versions_and_timings(visit, b
     expected = 0.25 * decision.proposals["ea"]["call"] + 0.5 * decision.proposals["fkbs"]["call"]
     expected += 0.25 * decision.proposals["p"]["call"]
     assert decision.appraisal["call"] == pytest.approx(expected)
+
+
+def test_experts_rules_can_read_the_users_action_and_the_rooms_facts(visit, expert):
+    from robot.cognition.knowledge import BASELINE_FILE, save_version
+
+    extended = (
+        BASELINE_FILE.read_text()
+        .replace(
+            "    head : REAL;",
+            "    head : REAL;\n    action_walking : REAL;\n    room_noise : REAL;",
+        )
+        .replace(
+            "DEFUZZIFY nurse_call",
+            "FUZZIFY action_walking\n    RANGE := (0 .. 1);\n    TERM yes := trian 0 1 1;\n"
+            "END_FUZZIFY\n\nFUZZIFY room_noise\n    RANGE := (0 .. 100);\n"
+            "    TERM loud := trape 50 70 100 100;\nEND_FUZZIFY\n\nDEFUZZIFY nurse_call",
+        )
+        .replace(
+            "END_RULEBLOCK",
+            "    RULE 10 : IF action_walking IS yes AND room_noise IS loud THEN record IS no;\n"
+            "END_RULEBLOCK",
+        )
+    )
+    save_version(extended, author=expert, note="walking in a loud room", activate=True)
+    decision = decide(observe(visit, 0, user_action="walking", environment={"room_noise": 80}).pk)
+    assert decision.inputs["values"]["action_walking"] == 1.0
+    assert decision.inputs["values"]["room_noise"] == 80.0
+    assert decision.rule_strengths[9]["strength"] == 1.0
+    resting = decide(observe(visit, 1, user_action="resting", environment={"room_noise": 80}).pk)
+    assert resting.inputs["values"]["action_walking"] == 0.0
+    assert resting.rule_strengths[9]["strength"] == 0.0

@@ -84,3 +84,64 @@ def test_the_admin_action_issues_a_token(client, admin, robot):
     robot.refresh_from_db()
     assert robot.has_token
     assert b"copy it now, it is not shown again" in response.content
+
+
+def test_operators_see_whether_a_robot_is_online_and_its_unacknowledged_commands(
+    client, nurse, robot
+):
+    from robot import commands
+    from robot.models import RobotSession
+
+    RobotSession.objects.create(robot=robot, key="a" * 32)
+    Robot.objects.filter(pk=robot.pk).update(battery=0.64)
+    acked = commands.issue(robot, "express", {"expression": "smile"})
+    acked.acked_at = acked.created_at
+    acked.save()
+    commands.issue(robot, "speak", {"text": "hello"})
+    client.force_login(nurse)
+    page = client.get(reverse("dashboard-robot", args=[robot.pk])).content.decode()
+    assert '<td class="online">online</td>' in page
+    assert "64%" in page
+    assert "1 command not acknowledged by the robot." in page
+    assert "acknowledged" in page and "speak text=hello" in page
+
+
+def test_a_robot_without_a_session_is_shown_offline(client, nurse, robot):
+    client.force_login(nurse)
+    page = client.get(reverse("dashboard-robots")).content.decode()
+    assert '<td class="offline">offline</td>' in page
+
+
+def test_a_nurse_sends_the_robot_to_approach_and_a_stop_ends_it(client, nurse, robot):
+    from robot.models import RobotCommand
+
+    client.force_login(nurse)
+    url = reverse("dashboard-robot-command", args=[robot.pk])
+    response = client.post(url, {"action": "approach"}, follow=True)
+    assert b"Sent approach to R1." in response.content
+    robot.refresh_from_db()
+    assert robot.approach_target_cm == 60
+    client.post(url, {"action": "stop"})
+    robot.refresh_from_db()
+    assert robot.approach_target_cm is None
+    sent = RobotCommand.objects.order_by("created_at")
+    assert [(c.name, c.issued_by) for c in sent] == [("approach", nurse), ("stop", nurse)]
+
+
+def test_an_empty_speak_command_is_refused_with_the_reason(client, nurse, robot):
+    from robot.models import RobotCommand
+
+    client.force_login(nurse)
+    response = client.post(
+        reverse("dashboard-robot-command", args=[robot.pk]),
+        {"action": "speak", "text": "  "},
+        follow=True,
+    )
+    assert b"Not sent:" in response.content and b"text" in response.content
+    assert not RobotCommand.objects.exists()
+
+
+def test_an_expert_cannot_command_a_robot(client, expert, robot):
+    client.force_login(expert)
+    response = client.post(reverse("dashboard-robot-command", args=[robot.pk]), {"action": "stop"})
+    assert response.status_code == 403

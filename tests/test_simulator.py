@@ -8,6 +8,7 @@ import pytest
 from django.conf import settings
 
 from dashboard.roles import sync_roles
+from robot import commands
 from robot.cognition.knowledge import ensure_baseline
 from robot.models import Decision, Observation, Patient, Robot, RobotCommand, Ward
 from robot.scenarios import DISTRESSED, SCENARIOS, Phase, Scenario
@@ -64,8 +65,12 @@ def test_the_scenarios_named_in_the_product_exist_and_follow_their_timeline():
 FAST_DISTRESS = Scenario("test", "distressed from the first frame", (Phase(math.inf, DISTRESSED),))
 
 
-class SimulatorAgainstALiveServer(LiveServerTestCase):
-    """Live daphne in its own process; tasks in-process, or on a real worker with REDIS_URL."""
+class LiveRobotTestCase(LiveServerTestCase):
+    """Live daphne in its own process; tasks in-process, or on a real worker with REDIS_URL.
+
+    One test per class: each class gets a server of its own, started after the previous
+    test's data was flushed (a server kept across the flush was seen to read stale data).
+    """
 
     def setUp(self):
         sync_roles()
@@ -82,32 +87,37 @@ class SimulatorAgainstALiveServer(LiveServerTestCase):
             assigned_robot=self.robot,
         )
 
-    def stream(self, seconds: float):
+    def stream(self, seconds: float, scenario=FAST_DISTRESS, distance_cm=60.0, until=None):
         url = f"{self.live_server_ws_url}/ws/robot/"
-        simulated = SimulatedRobot(
+        self.simulated = SimulatedRobot(
             url,
             self.robot.serial,
             self.token,
             self.patient.hospital_id,
-            FAST_DISTRESS,
+            scenario,
             fps=5,
             say=lambda line: None,
+            distance_cm=distance_cm,
         )
-        return asyncio.run(simulated.run(seconds))
+        return asyncio.run(self.simulated.run(seconds, until))
+
+    def stream_with_cognition(self, seconds: float, **kwargs):
+        """In-process in the server, or on a real Celery worker when REDIS_URL is set."""
+        if settings.TASKS_IN_PROCESS:
+            return self.stream(seconds, **kwargs)
+        with real_worker(settings.CELERY_BROKER_URL, ["perception"]):
+            return self.stream(seconds, **kwargs)
 
     def wait_for_decisions(self, count: int, timeout: float = 20) -> None:
         deadline = time.monotonic() + timeout
         while Decision.objects.count() < count and time.monotonic() < deadline:
             time.sleep(0.1)
 
+
+class TheFullLoop(LiveRobotTestCase):
     def test_the_simulator_drives_the_full_loop_to_decisions_and_commands(self):
-        if settings.TASKS_IN_PROCESS:
-            tally = self.stream(4.0)
-            self.wait_for_decisions(tally.observations)
-        else:
-            with real_worker(settings.CELERY_BROKER_URL, ["perception"]):
-                tally = self.stream(4.0)
-                self.wait_for_decisions(tally.observations)
+        tally = self.stream_with_cognition(4.0)
+        self.wait_for_decisions(tally.observations)
         assert tally.observations >= 18
         assert tally.errors == []
         assert Observation.objects.count() == tally.observations
@@ -118,3 +128,24 @@ class SimulatorAgainstALiveServer(LiveServerTestCase):
         assert tally.recording is True
         acked = RobotCommand.objects.filter(acked_at__isnull=False).count()
         assert acked == RobotCommand.objects.count() == len(tally.commands)
+
+
+class TheApproach(LiveRobotTestCase):
+    def test_an_approach_drives_the_robot_to_stop_50_to_70_cm_from_the_patient(self):
+        commands.issue(self.robot, "approach", {"distance_cm": 60})
+
+        def parked(robot):
+            commands_so_far = robot.tally.commands
+            return bool(commands_so_far) and commands_so_far[-1]["name"] == "kickstand"
+
+        tally = self.stream_with_cognition(
+            30.0, scenario=SCENARIOS["calm"], distance_cm=160.0, until=parked
+        )
+        assert 50 <= self.simulated.distance_cm <= 70
+        assert self.simulated.base.kickstand == "deployed"
+        assert not self.simulated.base.moving
+        names = [command["name"] for command in tally.commands]
+        assert names.count("drive") >= 5
+        assert names[-1] == "kickstand"
+        self.robot.refresh_from_db()
+        assert self.robot.approach_target_cm is None

@@ -21,6 +21,8 @@ from robot.cognition.fusion import FusedEmotion, PerceptionError, choose_estimat
 from robot.cognition.knowledge import BEHAVIOUR_OUTPUTS, active_rule_base
 from robot.commands import commands_for_decision
 from robot.models import AppraisalState, Decision, KnowledgeFact, Observation, WeightProfile
+from robot.protocol import USER_ACTIONS
+from robot.recording import keep_or_discard_frame
 
 logger = logging.getLogger(__name__)
 
@@ -52,6 +54,10 @@ def fuzzy_inputs(engine, observation: Observation, fused: FusedEmotion, facts: d
     for name, value in observation.environment.items():
         if isinstance(value, int | float) and not isinstance(value, bool):
             measured.setdefault(name, value)
+    # The user's action reaches rules as inputs named action_<action>: 1 when doing it, else 0.
+    if observation.user_action:
+        for action in USER_ACTIONS:
+            measured[f"action_{action}"] = float(action == observation.user_action)
     values, missing = {}, []
     for variable in engine.inputs:
         value = measured.get(variable.name)
@@ -100,6 +106,7 @@ def decide(observation_id: int) -> Decision | None:
             refuse(observation, f"older than an observation already applied ({state.last_ts})")
             return None
         decision = _decide(observation, state)
+        keep_or_discard_frame(observation, decision)
         commands_for_decision(decision)
         events.decision_made.send(sender=Decision, decision=decision)
         transaction.on_commit(lambda: events.announce_decision(decision))

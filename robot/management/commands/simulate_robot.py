@@ -19,8 +19,13 @@ class Command(BaseCommand):
         parser.add_argument("--loop", action="store_true", help="Repeat the scenario.")
         parser.add_argument("--serial", help="The robot's serial (default: the token's robot).")
         parser.add_argument("--patient", help="Hospital identifier (default: its first patient).")
+        parser.add_argument(
+            "--distance", type=float, default=60.0, help="Starting distance to the patient, cm."
+        )
 
-    def handle(self, *args, url, token, scenario, fps, seconds, loop, serial, patient, **_):
+    def handle(
+        self, *args, url, token, scenario, fps, seconds, loop, serial, patient, distance, **_
+    ):
         if not 0 < fps <= 30:
             raise CommandError("--fps must be above 0 and at most 30")
         if serial is None or patient is None:
@@ -48,6 +53,6 @@ class Command(BaseCommand):
         self.stdout.write(
             f"Sent {tally.observations} observations, {tally.acks} acknowledged; "
             f"{len(tally.commands)} commands obeyed; {len(tally.errors)} errors; "
-            f"{tally.reconnects} reconnects; robot at ({simulated.base.x:.0f}, "
-            f"{simulated.base.y:.0f}) cm, face {tally.expression}."
+            f"{tally.reconnects} reconnects; {simulated.distance_cm:.0f} cm from the patient, "
+            f"kickstand {simulated.base.kickstand}, face {tally.expression}."
         )

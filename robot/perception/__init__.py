@@ -1,0 +1,1 @@
+"""Perception: what the robot's camera and microphone tell about the patient."""

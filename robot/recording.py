@@ -1,0 +1,47 @@
+"""What the robot keeps of a visit: frames only while recording, only with the patient's consent.
+
+Every frame is stored when it arrives, because perception reads it; once the decision is made
+the frame is kept as part of the visit's recording only if the patient consented and recording
+was on (the cognition's record_data action, or an operator's record command). Kept frames are
+deleted after the retention period.
+"""
+
+import datetime
+
+from django.conf import settings
+from django.db import transaction
+from django.utils import timezone
+
+from robot.models import Observation
+
+
+def keep_or_discard_frame(observation: Observation, decision) -> bool:
+    """Keep the observation's frame in the recording, or delete it now; True when kept."""
+    if not observation.frame:
+        return False
+    visit = observation.visit
+    recording = "record_data" in decision.actions or visit.recording_requested
+    if recording and visit.patient.consent_to_recording:
+        return True
+    _delete_frame(observation)
+    return False
+
+
+def _delete_frame(observation: Observation) -> None:
+    name = observation.frame.name
+    Observation.objects.filter(pk=observation.pk).update(frame="")
+    observation.frame.name = ""
+    # Removed from disk only once the row no longer points at it.
+    transaction.on_commit(lambda: observation.frame.storage.delete(name))
+
+
+def purge_expired(now: datetime.datetime | None = None) -> int:
+    """Delete kept frames older than the retention period; how many were deleted."""
+    horizon = (now or timezone.now()) - datetime.timedelta(days=settings.RECORDING_RETENTION_DAYS)
+    expired = Observation.objects.filter(ts__lt=horizon).exclude(frame="")
+    count = 0
+    for observation in expired.iterator():
+        with transaction.atomic():
+            _delete_frame(observation)
+        count += 1
+    return count
