@@ -21,6 +21,10 @@ logger = logging.getLogger(__name__)
 
 AVERAGE_FACE_WIDTH_CM = 14.0
 BAND_CM = (50.0, 70.0)
+# It stops within this of the target and this far inside the band, so that the error of a
+# face-size estimate (a few per cent) and the last frame's latency still leave it in the band.
+ARRIVAL_TOLERANCE_CM = 5.0
+BAND_MARGIN_CM = 3.0
 FORWARD_GAIN = 0.004  # throttle per cm still to go
 # Slower than this the last few centimetres take for ever (latency eats small steps).
 MIN_THROTTLE, MAX_FORWARD, MAX_BACK, MAX_TURN = 0.15, 0.6, 0.3, 0.5
@@ -46,7 +50,9 @@ def steer(face, frame_width: int, fov_deg: float, target_cm: float) -> Step:
         return Step("no_face")
     x, _, width, _ = face
     distance = distance_cm(width, frame_width, fov_deg)
-    if BAND_CM[0] <= distance <= BAND_CM[1]:
+    nearest = max(BAND_CM[0] + BAND_MARGIN_CM, target_cm - ARRIVAL_TOLERANCE_CM)
+    farthest = min(BAND_CM[1] - BAND_MARGIN_CM, target_cm + ARRIVAL_TOLERANCE_CM)
+    if nearest <= distance <= farthest:
         return Step("arrived", distance)
     offset = (x + width / 2 - frame_width / 2) / (frame_width / 2)
     to_go = distance - target_cm

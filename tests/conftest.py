@@ -26,10 +26,19 @@ PASSWORD = "correct-horse-battery-staple"
 def _no_persistent_connections(django_db_setup, django_db_blocker):
     # Async tests reach the database from Channels' and the task queue's threads; kept
     # connections there would hold the PostgreSQL test database open at teardown.
-    from django.db import connections
+    from django.db import connection, connections
 
-    for connection in connections.all():
-        connection.settings_dict["CONN_MAX_AGE"] = 0
+    for each in connections.all():
+        each.settings_dict["CONN_MAX_AGE"] = 0
+    yield
+    if connection.vendor == "postgresql":
+        # Playwright's event loop gives the browser tests' ORM calls connections of their
+        # own context, out of reach of close_all(): end them so the test database can go.
+        with django_db_blocker.unblock(), connection.cursor() as cursor:
+            cursor.execute(
+                "SELECT pg_terminate_backend(pid) FROM pg_stat_activity"
+                " WHERE datname = current_database() AND pid <> pg_backend_pid()"
+            )
 
 
 @task_postrun.connect(weak=False)

@@ -24,3 +24,28 @@ class ForkSafeDaphneProcess(DaphneProcess):
 class LiveServerTestCase(ChannelsLiveServerTestCase):
     ProtocolServerProcess = ForkSafeDaphneProcess
     serve_static = False
+
+
+def a_ward_with_a_robot_and_its_patient(number: int, **patient_fields):
+    """Roles, the baseline rule base, and Ward N with robot RN serving patient MRN-N00N.
+
+    Returns (robot, its token, the patient).
+    """
+    from dashboard.roles import sync_roles
+    from robot.cognition.knowledge import ensure_baseline
+    from robot.models import Patient, Robot, Ward
+
+    sync_roles()
+    ensure_baseline()
+    ward = Ward.objects.create(name=f"Ward {number}")
+    robot = Robot.objects.create(name=f"R{number}", serial=f"D2-000{number}", ward=ward)
+    patient = Patient.objects.create(
+        hospital_id=f"MRN-{number}00{number}",
+        full_name=patient_fields.pop("full_name", "Ada Byrne"),
+        date_of_birth="1950-01-01",
+        ward=ward,
+        room=str(number),
+        assigned_robot=robot,
+        **patient_fields,
+    )
+    return robot, robot.issue_token(), patient

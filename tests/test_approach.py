@@ -29,9 +29,16 @@ def test_far_away_it_drives_forward_turning_toward_the_face():
     assert step.turn > 0
 
 
-def test_inside_the_band_it_arrives():
+def test_near_its_target_it_arrives():
     centred_at_60cm = (255, 180, 129, 129)
     assert steer(centred_at_60cm, 640, 60, target_cm=60).action == "arrived"
+
+
+def test_it_keeps_inside_the_band_with_a_margin_for_the_estimates_error():
+    at_69cm = (262, 180, 112, 112)
+    at_66cm = (261, 180, 117.6, 117.6)
+    assert steer(at_69cm, 640, 60, target_cm=70).action == "drive"
+    assert steer(at_66cm, 640, 60, target_cm=70).action == "arrived"
 
 
 def test_too_close_it_backs_away():

@@ -7,13 +7,11 @@ import time
 import pytest
 from django.conf import settings
 
-from dashboard.roles import sync_roles
 from robot import commands
-from robot.cognition.knowledge import ensure_baseline
-from robot.models import Decision, Observation, Patient, Robot, RobotCommand, Ward
+from robot.models import Decision, Observation, RobotCommand
 from robot.scenarios import DISTRESSED, SCENARIOS, Phase, Scenario
 from robot.simulator import SimulatedBase, SimulatedRobot
-from tests.live import LiveServerTestCase
+from tests.live import LiveServerTestCase, a_ward_with_a_robot_and_its_patient
 from tests.workers import real_worker
 
 
@@ -73,19 +71,7 @@ class LiveRobotTestCase(LiveServerTestCase):
     """
 
     def setUp(self):
-        sync_roles()
-        ensure_baseline()
-        ward = Ward.objects.create(name="Ward 7")
-        self.robot = Robot.objects.create(name="R7", serial="D2-0007", ward=ward)
-        self.token = self.robot.issue_token()
-        self.patient = Patient.objects.create(
-            hospital_id="MRN-7007",
-            full_name="Ada Byrne",
-            date_of_birth="1950-01-01",
-            ward=ward,
-            room="7",
-            assigned_robot=self.robot,
-        )
+        self.robot, self.token, self.patient = a_ward_with_a_robot_and_its_patient(7)
 
     def stream(self, seconds: float, scenario=FAST_DISTRESS, distance_cm=60.0, until=None):
         url = f"{self.live_server_ws_url}/ws/robot/"
