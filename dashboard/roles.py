@@ -22,12 +22,14 @@ _SEE_WARDS = [
     "robot.view_visit",
     "robot.view_observation",
     "robot.view_decision",
+    "dashboard.view_alert",
 ]
 _CARE_FOR_PATIENTS = [
     "robot.add_patient",
     "robot.change_patient",
     "robot.view_recording",
     "robot.command_robot",
+    "dashboard.answer_alert",
 ]
 _SHAPE_KNOWLEDGE = [
     "robot.view_rulebaseversion",

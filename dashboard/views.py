@@ -1,15 +1,19 @@
 from django.contrib import messages
 from django.contrib.auth.decorators import login_required, permission_required
-from django.db.models import Count, Exists, OuterRef, Q
+from django.db.models import Count, Exists, FloatField, OuterRef, Q, Subquery
+from django.db.models.fields.json import KT
+from django.db.models.functions import Cast
 from django.http import FileResponse
 from django.shortcuts import get_object_or_404, redirect, render
 from django.urls import reverse
 from django.views.decorators.cache import never_cache
 from django.views.decorators.http import require_POST
 
+from dashboard import alerts
 from dashboard.forms import PatientForm
+from dashboard.models import Alert
 from robot import commands
-from robot.models import Observation, Patient, Robot, RobotSession, Visit, Ward
+from robot.models import Decision, Observation, Patient, Robot, RobotSession, Visit, Ward
 
 
 def _can(perm: str):
@@ -31,13 +35,72 @@ def ward_list(request):
 
 @_can("robot.view_ward")
 def ward_detail(request, pk):
+    """The live ward: a card per patient, open alerts and robots, updated over the socket."""
     ward = get_object_or_404(Ward, pk=pk)
-    patients = ward.patients.select_related("assigned_robot")
+    latest = (
+        Decision.objects.filter(patient=OuterRef("pk"))
+        .order_by("-ts")
+        .annotate(
+            valence=Cast(KT("perception__valence"), FloatField()),
+            call=Cast(KT("appraisal__call"), FloatField()),
+        )
+    )
+    patients = ward.patients.select_related("assigned_robot").annotate(
+        valence=Subquery(latest.values("valence")[:1]),
+        call=Subquery(latest.values("call")[:1]),
+        decided_at=Subquery(latest.values("ts")[:1]),
+    )
     return render(
         request,
         "dashboard/ward_detail.html",
-        {"ward": ward, "patients": patients, "robots": _robots().filter(ward=ward)},
+        {
+            "ward": ward,
+            "patients": patients,
+            "robots": _robots().filter(ward=ward),
+            "alerts": alerts.open_alerts(ward.pk),
+        },
     )
+
+
+def _back_to_ward(request, alert):
+    return redirect(request.POST.get("next") or reverse("dashboard-ward", args=[alert.ward_id]))
+
+
+@require_POST
+@_can("dashboard.answer_alert")
+def alert_acknowledge(request, pk):
+    alert = get_object_or_404(Alert, pk=pk)
+    try:
+        alerts.acknowledge(alert, request.user)
+    except alerts.AlertError as error:
+        messages.error(request, str(error))
+    else:
+        messages.success(request, f"You acknowledged the alert for {alert.patient.full_name}.")
+    return _back_to_ward(request, alert)
+
+
+@require_POST
+@_can("dashboard.answer_alert")
+def alert_resolve(request, pk):
+    alert = get_object_or_404(Alert, pk=pk)
+    try:
+        alerts.resolve(alert, request.user, request.POST.get("outcome", ""))
+    except alerts.AlertError as error:
+        messages.error(request, str(error))
+    else:
+        messages.success(request, f"Resolved the alert for {alert.patient.full_name}.")
+    return _back_to_ward(request, alert)
+
+
+@require_POST
+@_can("dashboard.answer_alert")
+def missed_call(request, pk):
+    patient = get_object_or_404(Patient, pk=pk)
+    alerts.report_missed_call(patient, request.user)
+    messages.success(
+        request, f"Recorded a missed call for {patient.full_name}; the robot will learn from it."
+    )
+    return redirect(patient)
 
 
 @_can("robot.view_patient")

@@ -28,6 +28,7 @@ def create_app(name: str = "rna") -> Celery:
     app.conf.task_routes = TASK_ROUTES
     app.conf.beat_schedule = {
         "purge-expired-recordings": {"task": "robot.purge_recordings", "schedule": 24 * 3600},
+        "escalate-overdue-alerts": {"task": "dashboard.escalate_overdue_alerts", "schedule": 10},
     }
     app.autodiscover_tasks()
     return app

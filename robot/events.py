@@ -35,8 +35,20 @@ def notify_ward(ward_id: int, kind: str, data: dict) -> None:
 decision_made = Signal()
 
 
+def mood_of(valence: float | None) -> str:
+    """The patient's emotion state in words, for the ward's cards (never colour alone)."""
+    if valence is None:
+        return "not read"
+    if valence <= -0.3:
+        return "distressed"
+    if valence >= 0.3:
+        return "content"
+    return "calm"
+
+
 def decision_summary(decision) -> dict:
     return {
+        "mood": mood_of(decision.perception.get("valence")),
         "decision": decision.pk,
         "patient": decision.patient_id,
         "robot": decision.robot_id,

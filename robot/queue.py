@@ -36,7 +36,24 @@ os.register_at_fork(after_in_child=_new_task_thread_after_fork)
 def bind_server_loop(loop: asyncio.AbstractEventLoop | None) -> None:
     """Name the event loop that in-process tasks report back to (the ASGI server's)."""
     global _server_loop
+    if loop is not None and loop is not _server_loop and settings.TASKS_IN_PROCESS:
+        _start_beat(loop)
     _server_loop = loop
+
+
+def _start_beat(loop: asyncio.AbstractEventLoop) -> None:
+    """In process there is no celery beat: run its schedule's tasks on this loop's timers."""
+    from celery import current_app
+
+    current_app.loader.import_default_modules()
+    for entry in current_app.conf.beat_schedule.values():
+        task = current_app.tasks[entry["task"]]
+        loop.call_soon(_every, loop, float(entry["schedule"]), task)
+
+
+def _every(loop: asyncio.AbstractEventLoop, seconds: float, task) -> None:
+    _start_on_loop(loop, task, ())
+    loop.call_later(seconds, _every, loop, seconds, task)
 
 
 class ServerLoopMiddleware:
@@ -53,6 +70,19 @@ class ServerLoopMiddleware:
 def enqueue(task, *args) -> None:
     """Run ``task(*args)`` after the current transaction commits (at once outside one)."""
     transaction.on_commit(lambda: _send(task, args))
+
+
+def enqueue_later(task, seconds: float, *args) -> None:
+    """Run ``task(*args)`` in ``seconds``: a countdown on the broker, a timer in process."""
+    if not settings.TASKS_IN_PROCESS:
+        task.apply_async(args=args, countdown=seconds)
+        return
+    loop = _server_loop
+    if loop is None or loop.is_closed() or not loop.is_running():
+        # No server to keep the timer; the periodic sweep catches what is due.
+        logger.info("no server loop: %s%r left to the periodic sweep", task.name, args)
+        return
+    loop.call_soon_threadsafe(lambda: loop.call_later(seconds, _start_on_loop, loop, task, args))
 
 
 def _send(task, args: tuple) -> None:

@@ -129,6 +129,7 @@ class SimulatedRobot:
         self.session: str | None = None
         self.seq = 0
         self.camera = FaceCamera()
+        self.battery = 0.9
         # The patient sits straight ahead; the base drives along x towards them.
         self.patient_x = distance_cm
 
@@ -168,6 +169,8 @@ class SimulatedRobot:
                         self.base.stop(time.time())
                         return
                     await self._observe(socket, reading)
+                    if self.tally.observations % round(5 * self.fps) == 1:
+                        await self._telemetry(socket)
                     next_frame += 1 / self.fps
                     await asyncio.sleep(max(0.0, next_frame - time.monotonic()))
             finally:
@@ -219,6 +222,17 @@ class SimulatedRobot:
         self.base.tick(time.time())
         await socket.send(self.camera.jpeg(self.distance_cm))
         self.tally.observations += 1
+
+    async def _telemetry(self, socket) -> None:
+        # The simulated battery runs down a little with every report.
+        self.battery = max(0.05, self.battery - 0.001)
+        await self._send(
+            socket,
+            "telemetry",
+            battery=round(self.battery, 3),
+            kickstand=self.base.kickstand,
+            pole_height=self.base.pole_height,
+        )
 
     async def _receive(self, socket) -> None:
         async for raw in socket:

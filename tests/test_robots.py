@@ -100,7 +100,7 @@ def test_operators_see_whether_a_robot_is_online_and_its_unacknowledged_commands
     commands.issue(robot, "speak", {"text": "hello"})
     client.force_login(nurse)
     page = client.get(reverse("dashboard-robot", args=[robot.pk])).content.decode()
-    assert '<td class="online">online</td>' in page
+    assert f'<td class="online" data-robot="{robot.pk}">online</td>' in page
     assert "64%" in page
     assert "1 command not acknowledged by the robot." in page
     assert "acknowledged" in page and "speak text=hello" in page
@@ -109,7 +109,7 @@ def test_operators_see_whether_a_robot_is_online_and_its_unacknowledged_commands
 def test_a_robot_without_a_session_is_shown_offline(client, nurse, robot):
     client.force_login(nurse)
     page = client.get(reverse("dashboard-robots")).content.decode()
-    assert '<td class="offline">offline</td>' in page
+    assert f'<td class="offline" data-robot="{robot.pk}">offline</td>' in page
 
 
 def test_a_nurse_sends_the_robot_to_approach_and_a_stop_ends_it(client, nurse, robot):

@@ -1,0 +1,80 @@
+"""What people do in the browser: the alerts nurses answer."""
+
+from django.conf import settings
+from django.db import models
+from django.utils import timezone
+
+from robot.models import Decision, Patient, Ward
+
+
+class Alert(models.Model):
+    """The robot's call for the nurses, from raised to resolved; one open alert per patient."""
+
+    class State(models.TextChoices):
+        ACTIVE = "active", "active"
+        ACKNOWLEDGED = "acknowledged", "acknowledged"
+        RESOLVED = "resolved", "resolved"
+
+    class Priority(models.TextChoices):
+        HIGH = "high", "high"
+        MEDIUM = "medium", "medium"
+
+    class Outcome(models.TextChoices):
+        NEEDED = "needed", "the call was needed"
+        FALSE_ALARM = "false_alarm", "false alarm"
+        MISSED = "missed", "a missed call, reported by a nurse"
+
+    patient = models.ForeignKey(Patient, on_delete=models.PROTECT, related_name="alerts")
+    ward = models.ForeignKey(Ward, on_delete=models.PROTECT, related_name="alerts")
+    room = models.CharField(max_length=20)
+    decision = models.ForeignKey(
+        Decision,
+        on_delete=models.PROTECT,
+        null=True,
+        blank=True,
+        related_name="alerts",
+        help_text="The latest decision that called the nurses.",
+    )
+    priority = models.CharField(max_length=6, choices=Priority.choices)
+    reason = models.TextField()
+    state = models.CharField(max_length=12, choices=State.choices, default=State.ACTIVE)
+    calls = models.PositiveIntegerField(default=1, help_text="Calls merged into this alert.")
+    raised_at = models.DateTimeField(default=timezone.now)
+    last_call_at = models.DateTimeField(default=timezone.now)
+    acknowledged_at = models.DateTimeField(null=True, blank=True)
+    acknowledged_by = models.ForeignKey(
+        settings.AUTH_USER_MODEL,
+        on_delete=models.PROTECT,
+        null=True,
+        blank=True,
+        related_name="+",
+    )
+    resolved_at = models.DateTimeField(null=True, blank=True)
+    resolved_by = models.ForeignKey(
+        settings.AUTH_USER_MODEL,
+        on_delete=models.PROTECT,
+        null=True,
+        blank=True,
+        related_name="+",
+    )
+    outcome = models.CharField(max_length=12, choices=Outcome.choices, blank=True)
+    escalated_at = models.DateTimeField(null=True, blank=True)
+
+    class Meta:
+        ordering = ["-raised_at"]
+        constraints = [
+            models.UniqueConstraint(
+                fields=["patient"],
+                condition=~models.Q(state="resolved"),
+                name="one_open_alert_per_patient",
+            )
+        ]
+        indexes = [models.Index(fields=["ward", "state"])]
+        permissions = [("answer_alert", "Can acknowledge and resolve alerts, report missed calls")]
+
+    def __str__(self) -> str:
+        return f"{self.get_priority_display()} alert for {self.patient.full_name} ({self.state})"
+
+    @property
+    def is_open(self) -> bool:
+        return self.state != self.State.RESOLVED

@@ -1,0 +1,165 @@
+"""Alerts: one per patient, pushed to the ward, answered by nurses, escalated once if not."""
+
+import datetime
+
+import pytest
+from django.urls import reverse
+from django.utils import timezone
+
+from dashboard import alerts
+from dashboard.models import Alert
+from robot.models import WeightChange
+from tests.cognition import stream
+from tests.sockets import browser_socket
+
+pytestmark = pytest.mark.django_db
+
+
+def distress(visit, start=0.0, seconds=6.0):
+    return stream(visit, start, start + seconds, face="distressed")
+
+
+def test_a_persisting_distress_raises_one_high_priority_alert_with_its_reason(visit):
+    decisions = distress(visit)
+    alert = Alert.objects.get()
+    assert alert.state == "active" and alert.priority == "high"
+    assert alert.patient == visit.patient and alert.room == visit.patient.room
+    assert alert.decision == next(d for d in decisions if d.call_raised)
+    assert "emotion IS negative (1.00)" in alert.reason
+    assert "emotion -0.90" in alert.reason
+
+
+def test_a_new_call_while_the_alert_is_open_updates_it_instead_of_adding_one(visit):
+    distress(visit)
+    stream(visit, 6, 26, face="calm")
+    distress(visit, start=26)
+    alert = Alert.objects.get()
+    assert alert.calls == 2
+
+
+def test_after_resolution_a_new_call_opens_a_new_alert(visit, nurse):
+    distress(visit)
+    alerts.resolve(Alert.objects.get(), nurse, "needed")
+    stream(visit, 6, 26, face="calm")
+    distress(visit, start=26)
+    assert Alert.objects.count() == 2
+    assert Alert.objects.filter(state="active").count() == 1
+
+
+def test_a_nurse_acknowledges_then_resolves_and_the_weights_learn(client, visit, nurse):
+    distress(visit)
+    alert = Alert.objects.get()
+    client.force_login(nurse)
+    response = client.post(reverse("dashboard-alert-ack", args=[alert.pk]), follow=True)
+    assert b"You acknowledged the alert for Margaret Ellis." in response.content
+    alert.refresh_from_db()
+    assert (alert.state, alert.acknowledged_by) == ("acknowledged", nurse)
+    client.post(reverse("dashboard-alert-resolve", args=[alert.pk]), {"outcome": "false_alarm"})
+    alert.refresh_from_db()
+    assert (alert.state, alert.outcome, alert.resolved_by) == ("resolved", "false_alarm", nurse)
+    change = WeightChange.objects.get()
+    assert change.reason.endswith("false alarm") and change.changed_by == nurse
+
+
+def test_answering_an_alert_twice_says_why_it_cannot(client, visit, nurse):
+    distress(visit)
+    alert = Alert.objects.get()
+    client.force_login(nurse)
+    client.post(reverse("dashboard-alert-ack", args=[alert.pk]))
+    response = client.post(reverse("dashboard-alert-ack", args=[alert.pk]), follow=True)
+    assert b"This alert is already acknowledged." in response.content
+    response = client.post(reverse("dashboard-alert-resolve", args=[alert.pk]), {}, follow=True)
+    assert b"Say whether the call was needed or a false alarm." in response.content
+    assert Alert.objects.get().state == "acknowledged"
+
+
+def test_experts_see_alerts_but_do_not_answer_them(client, visit, expert):
+    distress(visit)
+    alert = Alert.objects.get()
+    client.force_login(expert)
+    page = client.get(reverse("dashboard-ward", args=[visit.patient.ward_id])).content.decode()
+    assert "Margaret Ellis" in page and "Acknowledge" not in page
+    assert client.post(reverse("dashboard-alert-ack", args=[alert.pk])).status_code == 403
+
+
+def test_a_nurse_reports_a_missed_call_and_the_weights_move_toward_calling(client, visit, nurse):
+    stream(visit, 0, 3, face="calm")
+    client.force_login(nurse)
+    response = client.post(reverse("dashboard-missed-call", args=[visit.patient.pk]), follow=True)
+    assert b"Recorded a missed call for Margaret Ellis" in response.content
+    missed = Alert.objects.get()
+    assert (missed.state, missed.outcome) == ("resolved", "missed")
+    assert WeightChange.objects.get().reason.endswith("missed")
+
+
+def test_an_unanswered_alert_escalates_once_when_its_time_is_up(visit, settings):
+    settings.ALERT_ESCALATE_AFTER_S = 120
+    distress(visit)
+    alert = Alert.objects.get()
+    soon = alert.raised_at + datetime.timedelta(seconds=60)
+    later = alert.raised_at + datetime.timedelta(seconds=121)
+    assert alerts.escalate(alert.pk, now=soon) is False
+    assert alerts.escalate(alert.pk, now=later) is True
+    assert alerts.escalate(alert.pk, now=later) is False
+    assert alerts.escalate_overdue(now=later) == 0
+    alert.refresh_from_db()
+    assert alert.escalated_at == later
+
+
+def test_an_acknowledged_alert_never_escalates(visit, nurse):
+    distress(visit)
+    alert = alerts.acknowledge(Alert.objects.get(), nurse)
+    assert alerts.escalate_overdue(now=timezone.now() + datetime.timedelta(hours=1)) == 0
+    alert.refresh_from_db()
+    assert alert.escalated_at is None
+
+
+def test_the_sweep_escalates_alerts_whose_timer_was_lost(visit):
+    distress(visit)
+    later = timezone.now() + datetime.timedelta(hours=1)
+    assert alerts.escalate_overdue(now=later) == 1
+    assert Alert.objects.get().escalated_at == later
+
+
+@pytest.mark.django_db(transaction=True)
+async def test_the_alert_reaches_every_nurse_on_the_ward_and_no_other_ward(visit, nurse):
+    from channels.db import database_sync_to_async
+
+    from robot.models import Ward
+
+    other_ward = await database_sync_to_async(Ward.objects.create)(name="Ward 5")
+    here = await browser_socket(f"/ws/wards/{visit.patient.ward_id}/", nurse)
+    elsewhere = await browser_socket(f"/ws/wards/{other_ward.pk}/", nurse)
+    assert (await here.connect())[0] and (await elsewhere.connect())[0]
+    await database_sync_to_async(distress)(visit)
+    kinds = []
+    while not await here.receive_nothing(timeout=0.3):
+        kinds.append((await here.receive_json_from())["kind"])
+    assert "alert.raised" in kinds and "decision" in kinds
+    assert await elsewhere.receive_nothing(timeout=0.3)
+    await here.disconnect()
+    await elsewhere.disconnect()
+
+
+@pytest.mark.django_db(transaction=True)
+async def test_in_process_the_escalation_timer_fires_and_the_ward_hears_it(settings, visit, nurse):
+    import asyncio
+
+    from channels.db import database_sync_to_async
+
+    from robot import queue
+
+    settings.TASKS_IN_PROCESS = True
+    settings.ALERT_ESCALATE_AFTER_S = 0.3
+    here = await browser_socket(f"/ws/wards/{visit.patient.ward_id}/", nurse)
+    assert (await here.connect())[0]
+    queue.bind_server_loop(asyncio.get_running_loop())
+    await database_sync_to_async(distress)(visit)
+    kinds = []
+    while not await here.receive_nothing(timeout=1.0):
+        kinds.append((await here.receive_json_from())["kind"])
+    assert kinds.count("alert.escalated") == 1
+    alert = await database_sync_to_async(Alert.objects.get)()
+    assert alert.escalated_at is not None
+    await here.disconnect()
+    queue.bind_server_loop(None)

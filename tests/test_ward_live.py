@@ -1,0 +1,76 @@
+"""A nurse watching the ward sees the robot's call arrive live and answers it (Chromium)."""
+
+import asyncio
+import math
+import os
+import threading
+
+from django.conf import settings
+from django.contrib.auth import get_user_model
+from django.urls import reverse
+
+from dashboard.models import Alert
+from dashboard.roles import NURSE, assign_role
+from robot.scenarios import CALM, DISTRESSED, Phase, Scenario
+from robot.simulator import SimulatedRobot
+from tests.browser import expect, start_chromium, stop_chromium
+from tests.live import LiveServerTestCase, a_ward_with_a_robot_and_its_patient
+from tests.workers import real_worker
+
+PASSWORD = "a-nurse-on-the-night-shift"
+CALM_THEN_DISTRESSED = Scenario(
+    "test", "calm for 2 s, then distressed", (Phase(2, CALM), Phase(math.inf, DISTRESSED))
+)
+
+
+class NurseOnTheWard(LiveServerTestCase):
+    def setUp(self):
+        # Playwright's sync API runs an event loop here; the ORM calls stay synchronous.
+        os.environ["DJANGO_ALLOW_ASYNC_UNSAFE"] = "true"
+        self.addCleanup(os.environ.pop, "DJANGO_ALLOW_ASYNC_UNSAFE", None)
+        self.robot, self.token, self.patient = a_ward_with_a_robot_and_its_patient(5)
+        self.nurse = get_user_model().objects.create_user("nora", password=PASSWORD)
+        assign_role(self.nurse, NURSE)
+        if not settings.TASKS_IN_PROCESS:
+            self.enterContext(real_worker(settings.CELERY_BROKER_URL, ["perception", "default"]))
+        self.playwright, self.browser = start_chromium()
+        self.addCleanup(stop_chromium, self.playwright, self.browser)
+        self.page = self.browser.new_page()
+
+    def stream_in_the_background(self, seconds: float) -> threading.Thread:
+        robot = SimulatedRobot(
+            f"{self.live_server_ws_url}/ws/robot/",
+            self.robot.serial,
+            self.token,
+            self.patient.hospital_id,
+            CALM_THEN_DISTRESSED,
+            fps=5,
+            say=lambda line: None,
+        )
+        thread = threading.Thread(target=asyncio.run, args=(robot.run(seconds),), daemon=True)
+        thread.start()
+        self.addCleanup(thread.join, 15)
+        return thread
+
+    def test_the_call_appears_without_reload_and_the_nurse_acknowledges_it(self):
+        page = self.page
+        page.goto(self.live_server_url + reverse("login"))
+        page.get_by_label("Username").fill("nora")
+        page.get_by_label("Password").fill(PASSWORD)
+        page.get_by_role("button", name="Sign in").click()
+        page.goto(self.live_server_url + reverse("dashboard-ward", args=[self.robot.ward_id]))
+        expect(page.locator("#live")).to_have_text("live")
+        expect(page.locator("#alerts")).to_contain_text("No open alerts.")
+
+        self.stream_in_the_background(8)
+        banner = page.locator("#banner")
+        expect(banner).to_be_visible(timeout=15_000)
+        expect(banner).to_contain_text(f"Call from {self.patient.full_name}, room 5")
+        card = page.locator(f"#patient-{self.patient.pk}")
+        expect(card.locator('[data-field="mood"]')).to_have_text("distressed")
+
+        page.get_by_role("button", name="Acknowledge").click()
+        expect(page.locator("#alerts")).to_contain_text("acknowledged")
+        alert = Alert.objects.get()
+        assert (alert.state, alert.acknowledged_by) == ("acknowledged", self.nurse)
+        assert alert.priority == "high"
