@@ -23,7 +23,8 @@ class ForkSafeDaphneProcess(DaphneProcess):
 
 class LiveServerTestCase(ChannelsLiveServerTestCase):
     ProtocolServerProcess = ForkSafeDaphneProcess
-    serve_static = False
+    # Pages' JS and CSS from the source folders (a fresh clone has no collected static files).
+    serve_static = True
 
 
 def a_ward_with_a_robot_and_its_patient(number: int, **patient_fields):

@@ -128,7 +128,6 @@ def test_the_client_page_needs_no_sign_in_and_shows_nothing_of_the_ward(client, 
 
 class BrowserRobotClient(LiveServerTestCase):
     ProtocolServerProcess = CommandableDaphneProcess
-    serve_static = True
 
     def setUp(self):
         # Playwright's sync API runs an event loop in this thread; the ORM calls of these
