@@ -11,6 +11,7 @@ urlpatterns = [
     path("patients/new/", views.patient_create, name="dashboard-patient-new"),
     path("patients/<int:pk>/", views.patient_detail, name="dashboard-patient"),
     path("patients/<int:pk>/edit/", views.patient_edit, name="dashboard-patient-edit"),
+    path("patients/<int:pk>/timeline.json", views.patient_timeline, name="dashboard-timeline"),
     path(
         "patients/<int:pk>/visits/<int:visit_id>/recording/",
         views.recording,

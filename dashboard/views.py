@@ -3,7 +3,7 @@ from django.contrib.auth.decorators import login_required, permission_required
 from django.db.models import Count, Exists, FloatField, OuterRef, Q, Subquery
 from django.db.models.fields.json import KT
 from django.db.models.functions import Cast
-from django.http import FileResponse
+from django.http import FileResponse, JsonResponse
 from django.shortcuts import get_object_or_404, redirect, render
 from django.urls import reverse
 from django.views.decorators.cache import never_cache
@@ -12,6 +12,7 @@ from django.views.decorators.http import require_POST
 from dashboard import alerts
 from dashboard.forms import PatientForm
 from dashboard.models import Alert
+from dashboard.timeline import timeline
 from robot import commands
 from robot.models import Decision, Observation, Patient, Robot, RobotSession, Visit, Ward
 
@@ -130,9 +131,22 @@ def patient_detail(request, pk):
         recordings = (
             patient.visits.select_related("robot").annotate(frames=kept).filter(frames__gt=0)
         )
+    decisions = patient.decisions.order_by("-ts")[:30]
     return render(
-        request, "dashboard/patient_detail.html", {"patient": patient, "recordings": recordings}
+        request,
+        "dashboard/patient_detail.html",
+        {"patient": patient, "recordings": recordings, "decisions": decisions},
     )
+
+
+@_can("robot.view_patient")
+def patient_timeline(request, pk):
+    patient = get_object_or_404(Patient, pk=pk)
+    try:
+        hours = min(24 * 31, max(0.01, float(request.GET.get("hours", "24"))))
+    except ValueError:
+        return JsonResponse({"error": "hours must be a number"}, status=400)
+    return JsonResponse({"patient": patient.pk, "points": timeline(patient, hours)})
 
 
 @_can("robot.view_recording")

@@ -8,6 +8,8 @@ from asgiref.sync import async_to_sync
 from channels.layers import get_channel_layer
 from django.dispatch import Signal
 
+from robot.cognition.fusion import MODALITY_RELIABILITY, negative_share
+
 
 def ward_group(ward_id: int) -> str:
     return f"ward-{ward_id}"
@@ -59,6 +61,11 @@ def decision_summary(decision) -> dict:
         "expression": decision.expression,
         "call_raised": decision.call_raised,
         "changes": decision.changes,
+        # Each modality's own reading, for the timeline's per-modality curves.
+        "negative": {
+            modality: negative_share(decision.observation.emotions.get(modality))
+            for modality in MODALITY_RELIABILITY
+        },
     }
 
 

@@ -23,7 +23,9 @@ CALM_THEN_DISTRESSED = Scenario(
 )
 
 
-class NurseOnTheWard(LiveServerTestCase):
+class SignedInNurse(LiveServerTestCase):
+    """A nurse in Chromium, a robot ready to stream; one test per class (tests/live.py)."""
+
     def setUp(self):
         # Playwright's sync API runs an event loop here; the ORM calls stay synchronous.
         os.environ["DJANGO_ALLOW_ASYNC_UNSAFE"] = "true"
@@ -52,12 +54,17 @@ class NurseOnTheWard(LiveServerTestCase):
         self.addCleanup(thread.join, 15)
         return thread
 
+    def sign_in(self):
+        self.page.goto(self.live_server_url + reverse("login"))
+        self.page.get_by_label("Username").fill("nora")
+        self.page.get_by_label("Password").fill(PASSWORD)
+        self.page.get_by_role("button", name="Sign in").click()
+        return self.page
+
+
+class NurseOnTheWard(SignedInNurse):
     def test_the_call_appears_without_reload_and_the_nurse_acknowledges_it(self):
-        page = self.page
-        page.goto(self.live_server_url + reverse("login"))
-        page.get_by_label("Username").fill("nora")
-        page.get_by_label("Password").fill(PASSWORD)
-        page.get_by_role("button", name="Sign in").click()
+        page = self.sign_in()
         page.goto(self.live_server_url + reverse("dashboard-ward", args=[self.robot.ward_id]))
         expect(page.locator("#live")).to_have_text("live")
         expect(page.locator("#alerts")).to_contain_text("No open alerts.")
@@ -74,3 +81,20 @@ class NurseOnTheWard(LiveServerTestCase):
         alert = Alert.objects.get()
         assert (alert.state, alert.acknowledged_by) == ("acknowledged", self.nurse)
         assert alert.priority == "high"
+
+
+class NurseWatchingAPatient(SignedInNurse):
+    def test_the_timeline_shows_new_points_as_the_robot_streams(self):
+        page = self.sign_in()
+        page.goto(self.live_server_url + self.patient.get_absolute_url())
+        expect(page.locator("#live")).to_have_text("live")
+        timeline = page.locator("#timeline")
+        expect(timeline).to_have_attribute("data-points", "0")
+        expect(timeline.locator(".main-svg").first).to_be_visible()
+
+        self.stream_in_the_background(4)
+        page.wait_for_function(
+            "Number(document.getElementById('timeline').dataset.points) >= 10", timeout=15_000
+        )
+        drawn = page.evaluate("document.getElementById('timeline').data[0].x.length")
+        assert drawn >= 10

@@ -8,3 +8,9 @@ register = template.Library()
 @register.filter
 def mood(valence):
     return mood_of(valence)
+
+
+@register.filter
+def words(value: str) -> str:
+    """call_nurses → call nurses."""
+    return str(value).replace("_", " ")

@@ -125,3 +125,16 @@ def fuse(estimates: dict[str, ModalityEstimate]) -> FusedEmotion:
         confidence=min(1.0, confidence),
         modalities=tuple(sorted(estimates)),
     )
+
+
+def negative_share(stored_estimate) -> float | None:
+    """P(negative emotions) of one modality's stored estimate (the first, if several)."""
+    if isinstance(stored_estimate, list):
+        stored_estimate = stored_estimate[0] if stored_estimate else None
+    if not isinstance(stored_estimate, dict):
+        return None
+    probabilities = stored_estimate.get("probabilities") or {}
+    total = sum(probabilities.values())
+    if not total:
+        return None
+    return sum(probabilities.get(emotion, 0.0) for emotion in NEGATIVE) / total

@@ -1,0 +1,88 @@
+// A patient's emotion timeline (plotly.js from the plotly package), extended live from the ward socket.
+const box = document.getElementById("timeline");
+const live = document.getElementById("live");
+const MODALITIES = ["face", "speech", "gesture"];
+
+const traces = [
+  { name: "valence", line: { color: "#0b6e8a", width: 2 } },
+  ...MODALITIES.map((m) => ({ name: `${m}: negative`, line: { width: 1, dash: "dot" }, visible: "legendonly" })),
+  { name: "C: call the nurses", line: { color: "#b3261e" } },
+  { name: "C: smile", line: { color: "#1e6b3a" } },
+  { name: "called the nurses", mode: "markers", marker: { symbol: "triangle-up", size: 12, color: "#b3261e" } },
+  { name: "smiled", mode: "markers", marker: { symbol: "star", size: 11, color: "#1e6b3a" } },
+  { name: "recording started", mode: "markers", marker: { symbol: "square", size: 8, color: "#5b6675" } },
+].map((trace) => ({ x: [], y: [], type: "scattergl", mode: "lines", ...trace }));
+
+function values(point) {
+  const marker = (flag, value) => (flag ? value : null);
+  return [
+    point.valence,
+    ...MODALITIES.map((m) => point.negative[m]),
+    point.appraisal.call,
+    point.appraisal.smile,
+    marker(point.call_raised, point.appraisal.call),
+    marker(point.changes.smile === "started", point.appraisal.smile),
+    marker(point.changes.record === "started", 0),
+  ];
+}
+
+function add(points) {
+  const update = { x: traces.map(() => []), y: traces.map(() => []) };
+  for (const point of points) {
+    values(point).forEach((value, index) => {
+      if (value === null || value === undefined) return;
+      update.x[index].push(point.ts);
+      update.y[index].push(value);
+    });
+  }
+  Plotly.extendTraces(box, update, traces.map((_, index) => index));
+}
+
+const layout = {
+  margin: { t: 10, r: 10, b: 40, l: 40 },
+  height: 360,
+  yaxis: { range: [-1.05, 1.05], title: "valence / C" },
+  xaxis: {
+    type: "date",
+    rangeselector: {
+      buttons: [
+        { count: 1, label: "1 min", step: "minute", stepmode: "backward" },
+        { count: 10, label: "10 min", step: "minute", stepmode: "backward" },
+        { count: 1, label: "1 h", step: "hour", stepmode: "backward" },
+        { count: 1, label: "1 day", step: "day", stepmode: "backward" },
+        { step: "all", label: "all" },
+      ],
+    },
+  },
+  legend: { orientation: "h" },
+};
+
+async function start() {
+  await Plotly.newPlot(box, traces, layout, { responsive: true, displaylogo: false });
+  const response = await fetch(`${box.dataset.url}?hours=24`, { credentials: "same-origin" });
+  const data = await response.json();
+  add(data.points);
+  box.dataset.points = String(data.points.length);
+  document.getElementById("timeline-empty").hidden = data.points.length > 0;
+  connect();
+}
+
+function connect() {
+  const scheme = location.protocol === "https:" ? "wss" : "ws";
+  const socket = new WebSocket(`${scheme}://${location.host}/ws/wards/${box.dataset.ward}/`);
+  socket.onopen = () => { live.dataset.state = "live"; live.textContent = "live"; };
+  socket.onmessage = (event) => {
+    const message = JSON.parse(event.data);
+    if (message.kind !== "decision" || String(message.data.patient) !== box.dataset.patient) return;
+    add([message.data]);
+    box.dataset.points = String(Number(box.dataset.points || 0) + 1);
+    document.getElementById("timeline-empty").hidden = true;
+  };
+  socket.onclose = () => {
+    live.dataset.state = "reconnecting";
+    live.textContent = "reconnecting…";
+    setTimeout(connect, 2000);
+  };
+}
+
+start();
