@@ -78,3 +78,40 @@ class Alert(models.Model):
     @property
     def is_open(self) -> bool:
         return self.state != self.State.RESOLVED
+
+
+class Survey(models.Model):
+    """A patient's rating of the robot on the research's three questions (1 poor … 3 very good)."""
+
+    class Rating(models.IntegerChoices):
+        POOR = 1, "poor"
+        GOOD = 2, "good"
+        VERY_GOOD = 3, "very good"
+
+    QUESTIONS = {
+        "user_friendly": "Is the robot user-friendly?",
+        "real_time": "Does it respond in real time?",
+        "proper_results": "Does it give proper results?",
+    }
+
+    patient = models.ForeignKey(Patient, on_delete=models.PROTECT, related_name="surveys")
+    user_friendly = models.PositiveSmallIntegerField(choices=Rating.choices)
+    real_time = models.PositiveSmallIntegerField(choices=Rating.choices)
+    proper_results = models.PositiveSmallIntegerField(choices=Rating.choices)
+    comment = models.TextField(blank=True)
+    recorded_by = models.ForeignKey(settings.AUTH_USER_MODEL, on_delete=models.PROTECT)
+    recorded_at = models.DateTimeField(default=timezone.now)
+
+    class Meta:
+        ordering = ["-recorded_at"]
+        constraints = [
+            models.CheckConstraint(
+                condition=models.Q(user_friendly__range=(1, 3))
+                & models.Q(real_time__range=(1, 3))
+                & models.Q(proper_results__range=(1, 3)),
+                name="survey_ratings_1_to_3",
+            )
+        ]
+
+    def __str__(self) -> str:
+        return f"survey of {self.patient.full_name} on {self.recorded_at:%Y-%m-%d}"

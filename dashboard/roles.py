@@ -23,6 +23,7 @@ _SEE_WARDS = [
     "robot.view_observation",
     "robot.view_decision",
     "dashboard.view_alert",
+    "dashboard.view_survey",
 ]
 _CARE_FOR_PATIENTS = [
     "robot.add_patient",
@@ -30,6 +31,7 @@ _CARE_FOR_PATIENTS = [
     "robot.view_recording",
     "robot.command_robot",
     "dashboard.answer_alert",
+    "dashboard.add_survey",
 ]
 _SHAPE_KNOWLEDGE = [
     "robot.view_rulebaseversion",

@@ -1,17 +1,19 @@
+import csv
+
 from django.contrib import messages
 from django.contrib.auth.decorators import login_required, permission_required
-from django.db.models import Count, Exists, FloatField, OuterRef, Q, Subquery
+from django.db.models import Avg, Count, Exists, FloatField, OuterRef, Q, Subquery
 from django.db.models.fields.json import KT
 from django.db.models.functions import Cast
-from django.http import FileResponse, JsonResponse
+from django.http import FileResponse, HttpResponse, JsonResponse
 from django.shortcuts import get_object_or_404, redirect, render
 from django.urls import reverse
 from django.views.decorators.cache import never_cache
 from django.views.decorators.http import require_POST
 
 from dashboard import alerts
-from dashboard.forms import PatientForm
-from dashboard.models import Alert
+from dashboard.forms import PatientForm, SurveyForm
+from dashboard.models import Alert, Survey
 from dashboard.timeline import timeline
 from robot import commands
 from robot.models import Decision, Observation, Patient, Robot, RobotSession, Visit, Ward
@@ -132,10 +134,11 @@ def patient_detail(request, pk):
             patient.visits.select_related("robot").annotate(frames=kept).filter(frames__gt=0)
         )
     decisions = patient.decisions.order_by("-ts")[:30]
+    surveys = patient.surveys.select_related("recorded_by")
     return render(
         request,
         "dashboard/patient_detail.html",
-        {"patient": patient, "recordings": recordings, "decisions": decisions},
+        {"patient": patient, "recordings": recordings, "decisions": decisions, "surveys": surveys},
     )
 
 
@@ -269,3 +272,67 @@ def robot_token_revoke(request, pk):
     robot.revoke_token()
     messages.success(request, f"Revoked the token of {robot}: it can no longer connect.")
     return redirect("dashboard-robots")
+
+
+@_can("dashboard.add_survey")
+def survey_create(request, pk):
+    patient = get_object_or_404(Patient, pk=pk)
+    form = SurveyForm(request.POST or None)
+    if request.method == "POST" and form.is_valid():
+        survey = form.save(commit=False)
+        survey.patient, survey.recorded_by = patient, request.user
+        survey.save()
+        messages.success(request, f"Recorded {patient.full_name}'s survey.")
+        return redirect(patient)
+    return render(request, "dashboard/survey_form.html", {"patient": patient, "form": form})
+
+
+def _survey_rows():
+    return (
+        Patient.objects.filter(surveys__isnull=False)
+        .annotate(
+            answers=Count("surveys"),
+            **{question: Avg(f"surveys__{question}") for question in Survey.QUESTIONS},
+        )
+        .order_by("full_name")
+    )
+
+
+@_can("dashboard.view_survey")
+def survey_summary(request):
+    rows = list(_survey_rows())
+    overall = Survey.objects.aggregate(**{q: Avg(q) for q in Survey.QUESTIONS})
+    return render(
+        request,
+        "dashboard/survey_summary.html",
+        {"rows": rows, "overall": overall, "questions": Survey.QUESTIONS},
+    )
+
+
+def _cell(value):
+    """A CSV cell that a spreadsheet will not run as a formula."""
+    text = str(value)
+    return "'" + text if text[:1] in ("=", "+", "-", "@", "\t", "\r") else value
+
+
+@_can("dashboard.view_survey")
+def survey_csv(request):
+    response = HttpResponse(content_type="text/csv; charset=utf-8")
+    response["Content-Disposition"] = 'attachment; filename="rna-surveys.csv"'
+    writer = csv.writer(response)
+    writer.writerow(
+        ["hospital_id", "patient", "recorded_at", "recorded_by", *Survey.QUESTIONS, "comment"]
+    )
+    surveys = Survey.objects.select_related("patient", "recorded_by").order_by("recorded_at")
+    for survey in surveys:
+        writer.writerow(
+            [
+                _cell(survey.patient.hospital_id),
+                _cell(survey.patient.full_name),
+                survey.recorded_at.isoformat(),
+                _cell(survey.recorded_by.username),
+                *(getattr(survey, question) for question in Survey.QUESTIONS),
+                _cell(survey.comment),
+            ]
+        )
+    return response
