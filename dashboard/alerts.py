@@ -15,7 +15,8 @@ from django.utils import timezone
 from dashboard.models import Alert
 from robot import events
 from robot.cognition.learning import learn_from_feedback
-from robot.models import Decision
+from robot.models import Decision, Ward
+from robot.queue import enqueue_later
 
 # High: the rules themselves call clearly (a distressed face); medium: the call comes from a
 # state that persisted (a silent patient looking down), which the rules alone leave at 0.5.
@@ -106,8 +107,8 @@ def raise_for_decision(decision: Decision) -> Alert:
 
 
 def _schedule_escalation(alert_id: int) -> None:
+    # Imported here: the task module imports this one.
     from dashboard.tasks import escalate_alert
-    from robot.queue import enqueue_later
 
     enqueue_later(escalate_alert, settings.ALERT_ESCALATE_AFTER_S, alert_id)
 
@@ -182,7 +183,7 @@ def escalate(alert_id: int, now: datetime.datetime | None = None) -> bool:
             alert = Alert.objects.select_related("patient").get(pk=alert_id)
             data = payload(alert)
             # Every ward hears of it: someone free elsewhere can go.
-            ward_ids = list(type(alert.ward).objects.values_list("pk", flat=True))
+            ward_ids = list(Ward.objects.values_list("pk", flat=True))
             transaction.on_commit(
                 lambda: [
                     events.notify_ward(ward_id, "alert.escalated", data) for ward_id in ward_ids

@@ -75,10 +75,6 @@ class Alert(models.Model):
     def __str__(self) -> str:
         return f"{self.get_priority_display()} alert for {self.patient.full_name} ({self.state})"
 
-    @property
-    def is_open(self) -> bool:
-        return self.state != self.State.RESOLVED
-
 
 class Survey(models.Model):
     """A patient's rating of the robot on the research's three questions (1 poor … 3 very good)."""

@@ -65,34 +65,32 @@ def ward_detail(request, pk):
     )
 
 
-def _back_to_ward(request, alert):
+def _answer_alert(request, pk, answer, done: str):
+    alert = get_object_or_404(Alert, pk=pk)
+    try:
+        answer(alert)
+    except alerts.AlertError as error:
+        messages.error(request, str(error))
+    else:
+        messages.success(request, f"{done} the alert for {alert.patient.full_name}.")
     return redirect(request.POST.get("next") or reverse("dashboard-ward", args=[alert.ward_id]))
 
 
 @require_POST
 @_can("dashboard.answer_alert")
 def alert_acknowledge(request, pk):
-    alert = get_object_or_404(Alert, pk=pk)
-    try:
-        alerts.acknowledge(alert, request.user)
-    except alerts.AlertError as error:
-        messages.error(request, str(error))
-    else:
-        messages.success(request, f"You acknowledged the alert for {alert.patient.full_name}.")
-    return _back_to_ward(request, alert)
+    return _answer_alert(
+        request, pk, lambda alert: alerts.acknowledge(alert, request.user), "You acknowledged"
+    )
 
 
 @require_POST
 @_can("dashboard.answer_alert")
 def alert_resolve(request, pk):
-    alert = get_object_or_404(Alert, pk=pk)
-    try:
-        alerts.resolve(alert, request.user, request.POST.get("outcome", ""))
-    except alerts.AlertError as error:
-        messages.error(request, str(error))
-    else:
-        messages.success(request, f"Resolved the alert for {alert.patient.full_name}.")
-    return _back_to_ward(request, alert)
+    outcome = request.POST.get("outcome", "")
+    return _answer_alert(
+        request, pk, lambda alert: alerts.resolve(alert, request.user, outcome), "Resolved"
+    )
 
 
 @require_POST
@@ -157,17 +155,18 @@ def recording(request, pk, visit_id):
     visit = get_object_or_404(
         Visit.objects.select_related("patient", "robot"), pk=visit_id, patient_id=pk
     )
-    frames = [
-        {
-            "url": reverse("dashboard-frame", args=[observation.pk]),
-            "ts": observation.ts.timestamp(),
-            "sound_db": observation.sound_db,
-            "call": decision.appraisal["call"] if decision else None,
-            "actions": decision.actions if decision else [],
-        }
-        for observation in visit.observations.exclude(frame="").select_related("decision")
-        for decision in [getattr(observation, "decision", None)]
-    ]
+    frames = []
+    for observation in visit.observations.exclude(frame="").select_related("decision"):
+        decision = getattr(observation, "decision", None)
+        frames.append(
+            {
+                "url": reverse("dashboard-frame", args=[observation.pk]),
+                "ts": observation.ts.timestamp(),
+                "sound_db": observation.sound_db,
+                "call": decision.appraisal["call"] if decision else None,
+                "actions": decision.actions if decision else [],
+            }
+        )
     return render(request, "dashboard/recording.html", {"visit": visit, "frames": frames})
 
 

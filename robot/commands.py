@@ -88,11 +88,7 @@ def pending_for(robot) -> list[RobotCommand]:
 
 
 def acknowledge(robot, key: str) -> bool:
-    return (
-        bool(
-            RobotCommand.objects.filter(robot=robot, key=key, acked_at__isnull=True).update(
-                acked_at=timezone.now()
-            )
-        )
-        or RobotCommand.objects.filter(robot=robot, key=key).exists()
-    )
+    """Record the robot's ack (a repeated one changes nothing); False for a command never sent."""
+    sent = RobotCommand.objects.filter(robot=robot, key=key)
+    sent.filter(acked_at__isnull=True).update(acked_at=timezone.now())
+    return sent.exists()

@@ -119,7 +119,15 @@ def store_observation(
 def command_payload(robot_id: int, key: str) -> dict | None:
     """The command as sent to the robot, or None when it is not the robot's or has expired."""
     command = RobotCommand.objects.filter(robot_id=robot_id, key=key).first()
-    if command is None or command.expires_at <= timezone.now():
+    return _sent(command) if command is not None else None
+
+
+def pending_payloads(robot: Robot) -> list[dict]:
+    return [payload for command in commands.pending_for(robot) if (payload := _sent(command))]
+
+
+def _sent(command: RobotCommand) -> dict | None:
+    if command.expires_at <= timezone.now():
         return None
     RobotCommand.objects.filter(pk=command.pk, sent_at__isnull=True).update(sent_at=timezone.now())
     return {
@@ -129,14 +137,6 @@ def command_payload(robot_id: int, key: str) -> dict | None:
         "expires_at": command.expires_at.timestamp(),
         "hold_until": command.hold_until.timestamp() if command.hold_until else None,
     }
-
-
-def pending_payloads(robot: Robot) -> list[dict]:
-    return [
-        payload
-        for command in commands.pending_for(robot)
-        if (payload := command_payload(robot.pk, command.key))
-    ]
 
 
 def update_telemetry(robot_id: int, fields: dict) -> None:

@@ -61,10 +61,6 @@ class Robot(models.Model):
         return f"{self.name} ({self.serial})"
 
     @property
-    def is_online(self) -> bool:
-        return self.sessions.filter(ended_at__isnull=True).exists()
-
-    @property
     def has_token(self) -> bool:
         return bool(self.token_hash)
 

@@ -118,8 +118,12 @@ class Heartbeat(Envelope):
 
 
 ROBOT_MESSAGES = {
-    model.model_fields["op"].annotation.__args__[0]: model
-    for model in (Hello, VisitMessage, ObservationMessage, Telemetry, Ack, Heartbeat)
+    "hello": Hello,
+    "visit": VisitMessage,
+    "observation": ObservationMessage,
+    "telemetry": Telemetry,
+    "ack": Ack,
+    "heartbeat": Heartbeat,
 }
 
 
