@@ -2,17 +2,20 @@
 
 A call for a patient who already has an open alert updates that alert instead of adding one,
 so a nurse sees one alert per patient however often the robot calls. An alert nobody has
-acknowledged within ``ALERT_ESCALATE_AFTER_S`` escalates, once: a conditional update in the
-database decides, so a delayed task and the periodic sweep can both try without a double.
+acknowledged within ``ALERT_ESCALATE_AFTER_S`` escalates, once, to the ward's charge nurse
+or, with none, to every ward: a locked, conditional read in the database decides, so a
+delayed task and the periodic sweep can both try without a double.
 """
 
 import datetime
 
 from django.conf import settings
 from django.db import transaction
+from django.db.models import Q
 from django.utils import timezone
 
-from dashboard.models import Alert
+from dashboard.access import wards_of
+from dashboard.models import Alert, WardMembership
 from robot import events
 from robot.cognition.learning import learn_from_feedback
 from robot.models import Decision, Ward
@@ -58,6 +61,9 @@ def payload(alert: Alert) -> dict:
         "calls": alert.calls,
         "raised_at": alert.raised_at.isoformat(),
         "escalated": alert.escalated_at is not None,
+        "escalated_to": alert.escalated_to,
+        "ward": alert.ward_id,
+        "ward_name": alert.ward.name,
     }
 
 
@@ -171,25 +177,61 @@ def report_missed_call(patient, nurse, at: datetime.datetime | None = None) -> A
     return alert
 
 
+ALL_WARDS = "all wards"
+
+
+def escalation_target(ward_id: int) -> tuple[str, list[int], list[int]]:
+    """Whom an unanswered alert reaches: the ward's charge nurse, else every ward.
+
+    Returns the words shown on the alert, the people and the wards to notify.
+    """
+    charge = (
+        WardMembership.objects.filter(ward_id=ward_id, is_charge_nurse=True, user__is_active=True)
+        .select_related("user")
+        .first()
+    )
+    if charge is not None:
+        name = charge.user.get_full_name() or charge.user.username
+        return f"charge nurse {name}", [charge.user_id], [ward_id]
+    # No charge nurse on duty: every ward hears of it, someone free elsewhere can go.
+    return ALL_WARDS, [], list(Ward.objects.values_list("pk", flat=True))
+
+
 def escalate(alert_id: int, now: datetime.datetime | None = None) -> bool:
     """Escalate the alert if nobody acknowledged it in time; True only for the one call that did."""
     now = now or timezone.now()
     overdue = now - datetime.timedelta(seconds=settings.ALERT_ESCALATE_AFTER_S)
     with transaction.atomic():
-        escalated = Alert.objects.filter(
-            pk=alert_id, state=Alert.State.ACTIVE, escalated_at__isnull=True, raised_at__lte=overdue
-        ).update(escalated_at=now)
-        if escalated:
-            alert = Alert.objects.select_related("patient").get(pk=alert_id)
-            data = payload(alert)
-            # Every ward hears of it: someone free elsewhere can go.
-            ward_ids = list(Ward.objects.values_list("pk", flat=True))
-            transaction.on_commit(
-                lambda: [
-                    events.notify_ward(ward_id, "alert.escalated", data) for ward_id in ward_ids
-                ]
+        alert = (
+            Alert.objects.select_for_update()
+            .filter(
+                pk=alert_id,
+                state=Alert.State.ACTIVE,
+                escalated_at__isnull=True,
+                raised_at__lte=overdue,
             )
-    return bool(escalated)
+            .first()
+        )
+        if alert is None:
+            return False
+        alert.escalated_to, people, ward_ids = escalation_target(alert.ward_id)
+        alert.escalated_at = now
+        alert.save(update_fields=["escalated_at", "escalated_to"])
+        data = payload(alert)
+        transaction.on_commit(lambda: _tell_escalation(data, people, ward_ids))
+    return True
+
+
+def _tell_escalation(data: dict, people: list[int], ward_ids: list[int]) -> None:
+    for ward_id in ward_ids:
+        events.notify_ward(ward_id, "alert.escalated", data)
+    for user_id in people:
+        events.notify_person(user_id, "alert.escalated", data)
+
+
+def answerable_by(user):
+    """The alerts a person may answer: their wards', and any escalated to every ward."""
+    return Alert.objects.filter(Q(ward__in=wards_of(user)) | Q(escalated_to=ALL_WARDS))
 
 
 def escalate_overdue(now: datetime.datetime | None = None) -> int:
@@ -203,8 +245,9 @@ def escalate_overdue(now: datetime.datetime | None = None) -> int:
 
 
 def open_alerts(ward_id: int):
+    """The ward's open alerts, and those of other wards escalated to every ward."""
     return (
-        Alert.objects.filter(ward_id=ward_id)
+        Alert.objects.filter(Q(ward_id=ward_id) | Q(escalated_to=ALL_WARDS))
         .exclude(state=Alert.State.RESOLVED)
-        .select_related("patient")
+        .select_related("patient", "ward")
     )

@@ -1,8 +1,8 @@
 from channels.db import database_sync_to_async
 from channels.generic.websocket import AsyncJsonWebsocketConsumer
 
-from robot.events import ward_group
-from robot.models import Ward
+from dashboard.access import may_see_ward
+from robot.events import person_group, ward_group
 
 # Refused before the handshake completes; browsers see the connection fail.
 CLOSE_FORBIDDEN = 4403
@@ -10,13 +10,13 @@ CLOSE_FORBIDDEN = 4403
 
 @database_sync_to_async
 def _may_watch(user, ward_id: int) -> bool:
-    return user.has_perm("robot.view_ward") and Ward.objects.filter(pk=ward_id).exists()
+    return user.has_perm("robot.view_ward") and may_see_ward(user, ward_id)
 
 
 class WardConsumer(AsyncJsonWebsocketConsumer):
     """A nurse's live view of one ward: every ``ward.update`` of ``ward-<id>`` reaches it."""
 
-    group_name: str | None = None
+    groups_joined: tuple[str, ...] = ()
 
     async def connect(self):
         user = self.scope.get("user")
@@ -24,13 +24,15 @@ class WardConsumer(AsyncJsonWebsocketConsumer):
         if user is None or not user.is_authenticated or not await _may_watch(user, ward_id):
             await self.close(code=CLOSE_FORBIDDEN)
             return
-        self.group_name = ward_group(ward_id)
-        await self.channel_layer.group_add(self.group_name, self.channel_name)
+        # The person's own group: an alert escalated to them reaches whichever ward they watch.
+        self.groups_joined = (ward_group(ward_id), person_group(user.pk))
+        for group in self.groups_joined:
+            await self.channel_layer.group_add(group, self.channel_name)
         await self.accept()
 
     async def disconnect(self, code):
-        if self.group_name:
-            await self.channel_layer.group_discard(self.group_name, self.channel_name)
+        for group in self.groups_joined:
+            await self.channel_layer.group_discard(group, self.channel_name)
 
     async def receive_json(self, content, **kwargs):
         # The ward view only listens; anything a browser sends is ignored.

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from django.contrib.auth import get_user_model
 from django.db import transaction
 
+from dashboard.models import WardMembership
 from dashboard.roles import ADMIN, EXPERT, NURSE, assign_role
 from robot.models import Patient, Robot, Ward
 
@@ -59,4 +60,8 @@ def seed_demo() -> DemoSite:
         user.save()
         assign_role(user, role)
         site.passwords[username] = password
+    # The demo nurse is the ward's charge nurse: unanswered alerts escalate to her.
+    WardMembership.objects.update_or_create(
+        user=User.objects.get(username="nurse"), ward=ward, defaults={"is_charge_nurse": True}
+    )
     return site

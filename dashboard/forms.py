@@ -1,10 +1,17 @@
 from django import forms
 
+from dashboard.access import robots_of, wards_of
 from dashboard.models import Survey
 from robot.models import Patient
 
 
 class PatientForm(forms.ModelForm):
+    def __init__(self, *args, user, **kwargs):
+        super().__init__(*args, **kwargs)
+        # A nurse admits patients to, and moves them between, her own wards only.
+        self.fields["ward"].queryset = wards_of(user)
+        self.fields["assigned_robot"].queryset = robots_of(user)
+
     class Meta:
         model = Patient
         fields = [

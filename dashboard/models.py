@@ -1,10 +1,43 @@
-"""What people do in the browser: the alerts nurses answer."""
+"""What people do in the browser: the wards nurses belong to, the alerts they answer, surveys."""
 
 from django.conf import settings
 from django.db import models
 from django.utils import timezone
 
 from robot.models import Decision, Patient, Ward
+
+
+class WardMembership(models.Model):
+    """A nurse belongs to a ward: they see its patients and answer its alerts, no one else's.
+
+    Experts and admins see every ward (the ``view_all_wards`` permission of their roles).
+    A ward's charge nurse is the one an unanswered alert escalates to.
+    """
+
+    user = models.ForeignKey(
+        settings.AUTH_USER_MODEL, on_delete=models.CASCADE, related_name="ward_memberships"
+    )
+    ward = models.ForeignKey(Ward, on_delete=models.CASCADE, related_name="memberships")
+    is_charge_nurse = models.BooleanField(
+        default=False, help_text="Unanswered alerts of this ward escalate to the charge nurse."
+    )
+
+    class Meta:
+        ordering = ["ward__name", "user__username"]
+        constraints = [
+            models.UniqueConstraint(fields=["user", "ward"], name="one_membership_per_ward"),
+            models.UniqueConstraint(
+                fields=["ward"],
+                condition=models.Q(is_charge_nurse=True),
+                name="one_charge_nurse_per_ward",
+                violation_error_message="This ward already has a charge nurse.",
+            ),
+        ]
+        permissions = [("view_all_wards", "Can see every ward, not only those one belongs to")]
+
+    def __str__(self) -> str:
+        role = "charge nurse" if self.is_charge_nurse else "nurse"
+        return f"{self.user} ({role} of {self.ward})"
 
 
 class Alert(models.Model):
@@ -59,6 +92,9 @@ class Alert(models.Model):
     )
     outcome = models.CharField(max_length=12, choices=Outcome.choices, blank=True)
     escalated_at = models.DateTimeField(null=True, blank=True)
+    escalated_to = models.CharField(
+        max_length=150, blank=True, help_text="Who heard of it when nobody answered in time."
+    )
 
     class Meta:
         ordering = ["-raised_at"]

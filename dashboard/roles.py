@@ -1,7 +1,7 @@
 """The three roles people sign in with, as Django groups with exact permissions.
 
-Nurses watch wards and patients, admit and update patients, and answer alerts. Experts
-(clinicians, designers) see the same wards and patients and shape the robot's knowledge.
+Nurses watch the wards they belong to (``WardMembership``), admit and update patients, and
+answer alerts. Experts (clinicians, designers) see every ward and shape the robot's knowledge.
 Admins run the system: users, wards, robots and their tokens. The groups are brought in
 line with this table after every migration, so a permission removed here is removed there.
 """
@@ -33,6 +33,7 @@ _CARE_FOR_PATIENTS = [
     "dashboard.answer_alert",
     "dashboard.add_survey",
 ]
+_SEE_EVERY_WARD = ["dashboard.view_all_wards"]
 _SHAPE_KNOWLEDGE = [
     "robot.view_rulebaseversion",
     "robot.add_rulebaseversion",
@@ -59,12 +60,16 @@ _RUN_THE_SYSTEM = [
     "auth.change_user",
     "auth.delete_user",
     "auth.view_group",
+    "dashboard.view_wardmembership",
+    "dashboard.add_wardmembership",
+    "dashboard.change_wardmembership",
+    "dashboard.delete_wardmembership",
 ]
 
 ROLE_PERMISSIONS: dict[str, list[str]] = {
     NURSE: _SEE_WARDS + _CARE_FOR_PATIENTS,
-    EXPERT: _SEE_WARDS + _SHAPE_KNOWLEDGE,
-    ADMIN: _SEE_WARDS + _CARE_FOR_PATIENTS + _SHAPE_KNOWLEDGE + _RUN_THE_SYSTEM,
+    EXPERT: _SEE_WARDS + _SEE_EVERY_WARD + _SHAPE_KNOWLEDGE,
+    ADMIN: _SEE_WARDS + _SEE_EVERY_WARD + _CARE_FOR_PATIENTS + _SHAPE_KNOWLEDGE + _RUN_THE_SYSTEM,
 }
 
 

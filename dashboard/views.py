@@ -12,11 +12,12 @@ from django.views.decorators.cache import never_cache
 from django.views.decorators.http import require_POST
 
 from dashboard import alerts
+from dashboard.access import patients_of, robots_of, wards_of
 from dashboard.forms import PatientForm, SurveyForm
-from dashboard.models import Alert, Survey
+from dashboard.models import Survey
 from dashboard.timeline import timeline
 from robot import commands
-from robot.models import Decision, Observation, Patient, Robot, RobotSession, Visit, Ward
+from robot.models import Decision, Observation, RobotSession, Visit
 
 
 def _can(perm: str):
@@ -30,7 +31,7 @@ def _can(perm: str):
 
 @_can("robot.view_ward")
 def ward_list(request):
-    wards = Ward.objects.annotate(
+    wards = wards_of(request.user).annotate(
         patient_count=Count("patients", distinct=True), robot_count=Count("robots", distinct=True)
     )
     return render(request, "dashboard/ward_list.html", {"wards": wards})
@@ -39,7 +40,7 @@ def ward_list(request):
 @_can("robot.view_ward")
 def ward_detail(request, pk):
     """The live ward: a card per patient, open alerts and robots, updated over the socket."""
-    ward = get_object_or_404(Ward, pk=pk)
+    ward = get_object_or_404(wards_of(request.user), pk=pk)
     latest = (
         Decision.objects.filter(patient=OuterRef("pk"))
         .order_by("-ts")
@@ -59,14 +60,14 @@ def ward_detail(request, pk):
         {
             "ward": ward,
             "patients": patients,
-            "robots": _robots().filter(ward=ward),
+            "robots": _robots(request.user).filter(ward=ward),
             "alerts": alerts.open_alerts(ward.pk),
         },
     )
 
 
 def _answer_alert(request, pk, answer, done: str):
-    alert = get_object_or_404(Alert, pk=pk)
+    alert = get_object_or_404(alerts.answerable_by(request.user), pk=pk)
     try:
         answer(alert)
     except alerts.AlertError as error:
@@ -96,7 +97,7 @@ def alert_resolve(request, pk):
 @require_POST
 @_can("dashboard.answer_alert")
 def missed_call(request, pk):
-    patient = get_object_or_404(Patient, pk=pk)
+    patient = get_object_or_404(patients_of(request.user), pk=pk)
     alerts.report_missed_call(patient, request.user)
     messages.success(
         request, f"Recorded a missed call for {patient.full_name}; the robot will learn from it."
@@ -107,7 +108,7 @@ def missed_call(request, pk):
 @_can("robot.view_patient")
 def patient_list(request):
     query = request.GET.get("q", "").strip()
-    patients = Patient.objects.select_related("ward", "assigned_robot")
+    patients = patients_of(request.user).select_related("ward", "assigned_robot")
     if query:
         patients = patients.filter(
             Q(full_name__icontains=query) | Q(hospital_id__icontains=query) | Q(room__iexact=query)
@@ -118,13 +119,20 @@ def patient_list(request):
     return render(
         request,
         "dashboard/patient_list.html",
-        {"patients": patients, "query": query, "wards": Ward.objects.all(), "ward_id": ward_id},
+        {
+            "patients": patients,
+            "query": query,
+            "wards": wards_of(request.user),
+            "ward_id": ward_id,
+        },
     )
 
 
 @_can("robot.view_patient")
 def patient_detail(request, pk):
-    patient = get_object_or_404(Patient.objects.select_related("ward", "assigned_robot"), pk=pk)
+    patient = get_object_or_404(
+        patients_of(request.user).select_related("ward", "assigned_robot"), pk=pk
+    )
     recordings = None
     if request.user.has_perm("robot.view_recording"):
         kept = Count("observations", filter=~Q(observations__frame=""))
@@ -142,7 +150,7 @@ def patient_detail(request, pk):
 
 @_can("robot.view_patient")
 def patient_timeline(request, pk):
-    patient = get_object_or_404(Patient, pk=pk)
+    patient = get_object_or_404(patients_of(request.user), pk=pk)
     try:
         hours = min(24 * 31, max(0.01, float(request.GET.get("hours", "24"))))
     except ValueError:
@@ -152,9 +160,8 @@ def patient_timeline(request, pk):
 
 @_can("robot.view_recording")
 def recording(request, pk, visit_id):
-    visit = get_object_or_404(
-        Visit.objects.select_related("patient", "robot"), pk=visit_id, patient_id=pk
-    )
+    visits = Visit.objects.filter(patient__in=patients_of(request.user))
+    visit = get_object_or_404(visits.select_related("patient", "robot"), pk=visit_id, patient_id=pk)
     frames = []
     for observation in visit.observations.exclude(frame="").select_related("decision"):
         decision = getattr(observation, "decision", None)
@@ -172,7 +179,10 @@ def recording(request, pk, visit_id):
 
 @_can("robot.view_recording")
 def recorded_frame(request, observation_id):
-    observation = get_object_or_404(Observation.objects.exclude(frame=""), pk=observation_id)
+    recorded = Observation.objects.exclude(frame="").filter(
+        visit__patient__in=patients_of(request.user)
+    )
+    observation = get_object_or_404(recorded, pk=observation_id)
     response = FileResponse(observation.frame.open("rb"), content_type="image/jpeg")
     response["Cache-Control"] = "private, no-store"
     return response
@@ -180,7 +190,9 @@ def recorded_frame(request, observation_id):
 
 @_can("robot.add_patient")
 def patient_create(request):
-    form = PatientForm(request.POST or None, initial={"ward": request.GET.get("ward")})
+    form = PatientForm(
+        request.POST or None, initial={"ward": request.GET.get("ward")}, user=request.user
+    )
     if request.method == "POST" and form.is_valid():
         patient = form.save()
         messages.success(request, f"Added {patient}.")
@@ -190,8 +202,8 @@ def patient_create(request):
 
 @_can("robot.change_patient")
 def patient_edit(request, pk):
-    patient = get_object_or_404(Patient, pk=pk)
-    form = PatientForm(request.POST or None, instance=patient)
+    patient = get_object_or_404(patients_of(request.user), pk=pk)
+    form = PatientForm(request.POST or None, instance=patient, user=request.user)
     if request.method == "POST" and form.is_valid():
         form.save()
         messages.success(request, f"Saved {patient}.")
@@ -199,19 +211,19 @@ def patient_edit(request, pk):
     return render(request, "dashboard/patient_form.html", {"form": form, "patient": patient})
 
 
-def _robots():
+def _robots(user):
     open_sessions = RobotSession.objects.filter(robot=OuterRef("pk"), ended_at__isnull=True)
-    return Robot.objects.select_related("ward").annotate(online=Exists(open_sessions))
+    return robots_of(user).select_related("ward").annotate(online=Exists(open_sessions))
 
 
 @_can("robot.view_robot")
 def robot_list(request):
-    return render(request, "dashboard/robot_list.html", {"robots": _robots()})
+    return render(request, "dashboard/robot_list.html", {"robots": _robots(request.user)})
 
 
 @_can("robot.view_robot")
 def robot_detail(request, pk):
-    robot = get_object_or_404(_robots(), pk=pk)
+    robot = get_object_or_404(_robots(request.user), pk=pk)
     commands = robot.commands.select_related("issued_by")[:50]
     unacknowledged = robot.commands.filter(acked_at__isnull=True).count()
     return render(
@@ -237,7 +249,7 @@ ROBOT_ACTIONS = {
 @require_POST
 @_can("robot.command_robot")
 def robot_command(request, pk):
-    robot = get_object_or_404(Robot, pk=pk)
+    robot = get_object_or_404(robots_of(request.user), pk=pk)
     action = request.POST.get("action", "")
     if action == "speak":
         name, args = "speak", {"text": request.POST.get("text", "").strip()}
@@ -259,7 +271,7 @@ def robot_command(request, pk):
 @never_cache
 @_can("robot.change_robot")
 def robot_token_new(request, pk):
-    robot = get_object_or_404(Robot, pk=pk)
+    robot = get_object_or_404(robots_of(request.user), pk=pk)
     token = robot.issue_token()
     return render(request, "dashboard/robot_token.html", {"robot": robot, "token": token})
 
@@ -267,7 +279,7 @@ def robot_token_new(request, pk):
 @require_POST
 @_can("robot.change_robot")
 def robot_token_revoke(request, pk):
-    robot = get_object_or_404(Robot, pk=pk)
+    robot = get_object_or_404(robots_of(request.user), pk=pk)
     robot.revoke_token()
     messages.success(request, f"Revoked the token of {robot}: it can no longer connect.")
     return redirect("dashboard-robots")
@@ -275,7 +287,7 @@ def robot_token_revoke(request, pk):
 
 @_can("dashboard.add_survey")
 def survey_create(request, pk):
-    patient = get_object_or_404(Patient, pk=pk)
+    patient = get_object_or_404(patients_of(request.user), pk=pk)
     form = SurveyForm(request.POST or None)
     if request.method == "POST" and form.is_valid():
         survey = form.save(commit=False)
@@ -286,9 +298,10 @@ def survey_create(request, pk):
     return render(request, "dashboard/survey_form.html", {"patient": patient, "form": form})
 
 
-def _survey_rows():
+def _survey_rows(user):
     return (
-        Patient.objects.filter(surveys__isnull=False)
+        patients_of(user)
+        .filter(surveys__isnull=False)
         .annotate(
             answers=Count("surveys"),
             **{question: Avg(f"surveys__{question}") for question in Survey.QUESTIONS},
@@ -297,10 +310,14 @@ def _survey_rows():
     )
 
 
+def _surveys_of(user):
+    return Survey.objects.filter(patient__in=patients_of(user))
+
+
 @_can("dashboard.view_survey")
 def survey_summary(request):
-    rows = list(_survey_rows())
-    overall = Survey.objects.aggregate(**{q: Avg(q) for q in Survey.QUESTIONS})
+    rows = list(_survey_rows(request.user))
+    overall = _surveys_of(request.user).aggregate(**{q: Avg(q) for q in Survey.QUESTIONS})
     return render(
         request,
         "dashboard/survey_summary.html",
@@ -322,7 +339,8 @@ def survey_csv(request):
     writer.writerow(
         ["hospital_id", "patient", "recorded_at", "recorded_by", *Survey.QUESTIONS, "comment"]
     )
-    surveys = Survey.objects.select_related("patient", "recorded_by").order_by("recorded_at")
+    surveys = _surveys_of(request.user).select_related("patient", "recorded_by")
+    surveys = surveys.order_by("recorded_at")
     for survey in surveys:
         writer.writerow(
             [

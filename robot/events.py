@@ -1,7 +1,8 @@
 """The one place that announces what happened to the people and robots listening.
 
-Groups: ``ward-<id>`` for every nurse's browser on a ward, ``robot-<id>`` for a robot's
-own connection. Callers pass ids and JSON-ready data; this module builds the messages.
+Groups: ``ward-<id>`` for every nurse's browser on a ward, ``person-<id>`` for every page
+one person has open, ``robot-<id>`` for a robot's own connection. Callers pass ids and
+JSON-ready data; this module builds the messages.
 """
 
 from asgiref.sync import async_to_sync
@@ -13,6 +14,11 @@ from robot.cognition.fusion import MODALITY_RELIABILITY, negative_share
 
 def ward_group(ward_id: int) -> str:
     return f"ward-{ward_id}"
+
+
+def person_group(user_id: int) -> str:
+    """Every browser a person has open on the dashboard, whichever ward it shows."""
+    return f"person-{user_id}"
 
 
 def robot_group(robot_id: int) -> str:
@@ -30,6 +36,11 @@ async def notify_ward_async(ward_id: int, kind: str, data: dict) -> None:
 def notify_ward(ward_id: int, kind: str, data: dict) -> None:
     """Tell every browser watching the ward, e.g. ``notify_ward(3, "robot.online", {...})``."""
     async_to_sync(notify_ward_async)(ward_id, kind, data)
+
+
+def notify_person(user_id: int, kind: str, data: dict) -> None:
+    """Tell one person on every dashboard page they have open (an escalation to them)."""
+    async_to_sync(get_channel_layer().group_send)(person_group(user_id), ward_message(kind, data))
 
 
 # Sent inside the transaction that stores a decision, so a receiver (the dashboard's alerts)

@@ -14,6 +14,7 @@ from celery.signals import task_postrun
 from django.contrib.auth import get_user_model
 from django.db import close_old_connections
 
+from dashboard.models import WardMembership
 from dashboard.roles import ADMIN, EXPERT, NURSE, assign_role
 from rna_site.settings import redis_channel_layers
 from robot.models import Patient, Robot, Ward
@@ -86,8 +87,11 @@ def _user(username: str, role: str | None):
 
 
 @pytest.fixture
-def nurse(db):
-    return _user("nina", NURSE)
+def nurse(ward):
+    """A nurse of ``ward``: she sees its patients and answers its alerts."""
+    user = _user("nina", NURSE)
+    WardMembership.objects.create(user=user, ward=ward)
+    return user
 
 
 @pytest.fixture

@@ -7,7 +7,7 @@ from django.urls import reverse
 from django.utils import timezone
 
 from dashboard import alerts
-from dashboard.models import Alert
+from dashboard.models import Alert, WardMembership
 from robot.models import WeightChange
 from tests.cognition import stream
 from tests.sockets import browser_socket
@@ -128,6 +128,7 @@ async def test_the_alert_reaches_every_nurse_on_the_ward_and_no_other_ward(visit
     from robot.models import Ward
 
     other_ward = await database_sync_to_async(Ward.objects.create)(name="Ward 5")
+    await database_sync_to_async(WardMembership.objects.create)(user=nurse, ward=other_ward)
     here = await browser_socket(f"/ws/wards/{visit.patient.ward_id}/", nurse)
     elsewhere = await browser_socket(f"/ws/wards/{other_ward.pk}/", nurse)
     assert (await here.connect())[0] and (await elsewhere.connect())[0]

@@ -6,6 +6,7 @@ import pytest
 from django.urls import reverse
 from django.utils import timezone
 
+from dashboard.models import WardMembership
 from robot.models import Patient, Robot, Ward
 
 pytestmark = pytest.mark.django_db
@@ -75,6 +76,7 @@ def test_missing_fields_are_named(client, nurse, ward):
 
 def test_a_robot_from_another_ward_cannot_be_assigned(client, nurse, ward):
     other = Ward.objects.create(name="Ward 5")
+    WardMembership.objects.create(user=nurse, ward=other)
     stranger = Robot.objects.create(name="R9", serial="D2-0009", ward=other)
     client.force_login(nurse)
     response = client.post(

@@ -9,7 +9,7 @@ from django.conf import settings
 from django.contrib.auth import get_user_model
 from django.urls import reverse
 
-from dashboard.models import Alert
+from dashboard.models import Alert, WardMembership
 from dashboard.roles import NURSE, assign_role
 from robot.scenarios import CALM, DISTRESSED, Phase, Scenario
 from robot.simulator import SimulatedRobot
@@ -33,6 +33,7 @@ class SignedInNurse(LiveServerTestCase):
         self.robot, self.token, self.patient = a_ward_with_a_robot_and_its_patient(5)
         self.nurse = get_user_model().objects.create_user("nora", password=PASSWORD)
         assign_role(self.nurse, NURSE)
+        WardMembership.objects.create(user=self.nurse, ward=self.patient.ward)
         if not settings.TASKS_IN_PROCESS:
             self.enterContext(real_worker(settings.CELERY_BROKER_URL, ["perception", "default"]))
         self.playwright, self.browser = start_chromium()

@@ -40,9 +40,12 @@ function alertRow(data) {
   }
   row.className = `alert priority-${data.priority} state-${data.state}`;
   row.querySelector('[data-field="patient"]').textContent = data.patient_name;
-  row.querySelector('[data-field="room"]').textContent = data.room;
+  // An alert escalated here from another ward says which ward it is on.
+  row.querySelector('[data-field="room"]').textContent =
+    data.ward === config.ward ? data.room : `${data.room}, ${data.ward_name}`;
   row.querySelector('[data-field="state"]').textContent =
-    data.state + (data.escalated ? " · escalated" : "") + (data.calls > 1 ? ` · ${data.calls} calls` : "");
+    data.state + (data.escalated ? ` · escalated to ${data.escalated_to}` : "") +
+    (data.calls > 1 ? ` · ${data.calls} calls` : "");
   row.querySelector('[data-field="reason"]').textContent = data.reason;
   const acknowledge = row.querySelector('form[data-action="acknowledge"]');
   if (acknowledge) acknowledge.hidden = data.state !== "active";
@@ -66,7 +69,10 @@ const handlers = {
   },
   "alert.escalated"(data) {
     alertRow(data);
-    showBanner(`Escalated: nobody has answered ${data.patient_name}, room ${data.room}.`);
+    showBanner(
+      `Escalated to ${data.escalated_to}: nobody has answered ${data.patient_name}, ` +
+      `room ${data.room}, ${data.ward_name}.`,
+    );
     chime();
   },
   decision(data) {

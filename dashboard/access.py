@@ -1,0 +1,42 @@
+"""Which wards a person may see: a nurse their own, experts and admins all.
+
+Every page and socket that shows a ward's patients, alerts, robots or recordings starts from
+these querysets, so a record of another ward is simply not found (404) rather than filtered
+out afterwards by each view.
+"""
+
+from robot.models import Patient, Robot, Ward
+
+SEE_ALL_WARDS = "dashboard.view_all_wards"
+
+
+def sees_all_wards(user) -> bool:
+    return user.is_active and (user.is_superuser or user.has_perm(SEE_ALL_WARDS))
+
+
+def wards_of(user):
+    if not user.is_authenticated:
+        return Ward.objects.none()
+    if sees_all_wards(user):
+        return Ward.objects.all()
+    return Ward.objects.filter(memberships__user=user)
+
+
+def ward_ids_of(user) -> set[int]:
+    return set(wards_of(user).values_list("pk", flat=True))
+
+
+def may_see_ward(user, ward_id: int) -> bool:
+    return wards_of(user).filter(pk=ward_id).exists()
+
+
+def patients_of(user):
+    if sees_all_wards(user):
+        return Patient.objects.all()
+    return Patient.objects.filter(ward__in=wards_of(user))
+
+
+def robots_of(user):
+    if sees_all_wards(user):
+        return Robot.objects.all()
+    return Robot.objects.filter(ward__in=wards_of(user))
