@@ -11,10 +11,11 @@ from django.urls import reverse
 from django.views.decorators.cache import never_cache
 from django.views.decorators.http import require_POST
 
-from dashboard import alerts
+from dashboard import alerts, reports
 from dashboard.access import patients_of, robots_of, wards_of
+from dashboard.exports import fhir_bundle, safe_cell, write_alerts, write_decisions
 from dashboard.forms import PatientForm, SurveyForm
-from dashboard.models import Survey
+from dashboard.models import Alert, Survey
 from dashboard.timeline import timeline
 from robot import commands
 from robot.models import Decision, Observation, RobotSession, Visit
@@ -325,12 +326,6 @@ def survey_summary(request):
     )
 
 
-def _cell(value):
-    """A CSV cell that a spreadsheet will not run as a formula."""
-    text = str(value)
-    return "'" + text if text[:1] in ("=", "+", "-", "@", "\t", "\r") else value
-
-
 @_can("dashboard.view_survey")
 def survey_csv(request):
     response = HttpResponse(content_type="text/csv; charset=utf-8")
@@ -344,12 +339,85 @@ def survey_csv(request):
     for survey in surveys:
         writer.writerow(
             [
-                _cell(survey.patient.hospital_id),
-                _cell(survey.patient.full_name),
+                safe_cell(survey.patient.hospital_id),
+                safe_cell(survey.patient.full_name),
                 survey.recorded_at.isoformat(),
-                _cell(survey.recorded_by.username),
+                safe_cell(survey.recorded_by.username),
                 *(getattr(survey, question) for question in Survey.QUESTIONS),
-                _cell(survey.comment),
+                safe_cell(survey.comment),
             ]
         )
+    return response
+
+
+# Reports and exports ----------------------------------------------------------------------
+
+
+@_can("robot.view_patient")
+def patient_report(request, pk):
+    patient = get_object_or_404(patients_of(request.user).select_related("ward"), pk=pk)
+    try:
+        period = reports.parse_period(request.GET)
+    except reports.PeriodError as error:
+        messages.error(request, str(error))
+        period = reports.parse_period({})
+    report = reports.patient_report(patient, period)
+    chart = {"days": [day.isoformat() for day in period.days], "moods": report.mood_by_day}
+    return render(
+        request,
+        "dashboard/patient_report.html",
+        {"report": report, "patient": patient, "chart": chart},
+    )
+
+
+def _export_filters(request, rows, patient_field: str):
+    """Rows of the person's wards, narrowed by ``ward`` and ``patient`` ids when given."""
+    patients = patients_of(request.user)
+    for name in ("ward", "patient"):
+        value = request.GET.get(name, "")
+        if value and not value.isdigit():
+            raise reports.PeriodError(f"“{name}” must be a number, not {value!r}.")
+        if value:
+            patients = patients.filter(**{"ward_id" if name == "ward" else "pk": int(value)})
+    return rows.filter(**{f"{patient_field}__in": patients})
+
+
+def _csv_export(request, rows, patient_field: str, time_field: str, name: str, write):
+    try:
+        period = reports.parse_period(request.GET, default_days=30)
+        rows = _export_filters(request, rows, patient_field)
+    except reports.PeriodError as error:
+        return HttpResponse(str(error), status=400, content_type="text/plain; charset=utf-8")
+    rows = rows.filter(**{f"{time_field}__gte": period.start, f"{time_field}__lt": period.end})
+    response = HttpResponse(content_type="text/csv; charset=utf-8")
+    filename = f"rna-{name}-{period.first_day}-to-{period.last_day}.csv"
+    response["Content-Disposition"] = f'attachment; filename="{filename}"'
+    write(response, rows)
+    return response
+
+
+@_can("robot.view_decision")
+def decisions_csv(request):
+    return _csv_export(
+        request, Decision.objects.all(), "patient", "ts", "decisions", write_decisions
+    )
+
+
+@_can("dashboard.view_alert")
+def alerts_csv(request):
+    return _csv_export(request, Alert.objects.all(), "patient", "raised_at", "alerts", write_alerts)
+
+
+@_can("robot.view_observation")
+def patient_fhir(request, pk):
+    patient = get_object_or_404(patients_of(request.user), pk=pk)
+    try:
+        period = reports.parse_period(request.GET, default_days=30)
+    except reports.PeriodError as error:
+        return JsonResponse({"error": str(error)}, status=400)
+    response = HttpResponse(
+        fhir_bundle(patient, period.start, period.end), content_type="application/fhir+json"
+    )
+    filename = f"rna-{patient.hospital_id}-{period.first_day}-to-{period.last_day}.fhir.json"
+    response["Content-Disposition"] = f'attachment; filename="{filename}"'
     return response

@@ -198,10 +198,14 @@ ROBOT_MAX_FRAME_BYTES = env_int("RNA_MAX_FRAME_BYTES", 512 * 1024, minimum=1024)
 ROBOT_MAX_MESSAGE_BYTES = env_int("RNA_MAX_MESSAGE_BYTES", 256 * 1024, minimum=1024)
 ROBOT_HELLO_TIMEOUT_S = env_int("RNA_HELLO_TIMEOUT_S", 10, minimum=1)
 ROBOT_SESSION_RESUME_S = env_int("RNA_SESSION_RESUME_S", 300, minimum=0)
-# An alert nobody acknowledges within this many seconds escalates to every ward.
+# An alert nobody acknowledges within this many seconds escalates to the ward's charge nurse
+# (every ward when it has none).
 ALERT_ESCALATE_AFTER_S = env_int("RNA_ALERT_ESCALATE_AFTER_S", 120, minimum=10)
 # Frames kept in a visit's recording (consenting patients only) are deleted after this many days.
 RECORDING_RETENTION_DAYS = env_int("RNA_RECORDING_RETENTION_DAYS", 30, minimum=1)
+# FHIR exports: the code system of RNA's own codes, and the hospital's patient identifiers.
+FHIR_SYSTEM = env_str("RNA_FHIR_SYSTEM", "urn:rna")
+FHIR_HOSPITAL_ID_SYSTEM = env_str("RNA_FHIR_HOSPITAL_ID_SYSTEM", "urn:rna:hospital-id")
 # Sound level in dB SPL of a full-scale sine on the robot's microphone.
 ROBOT_MIC_CALIBRATION_DB = env_int("RNA_MIC_CALIBRATION_DB", 90, minimum=0)
 

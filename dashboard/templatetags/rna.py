@@ -14,3 +14,8 @@ def mood(valence):
 def words(value: str) -> str:
     """call_nurses → call nurses."""
     return str(value).replace("_", " ")
+
+
+@register.filter
+def sum_of(values) -> int:
+    return sum(values)
