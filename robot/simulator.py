@@ -1,9 +1,12 @@
 """A simulated Double 2: a real WebSocket client that streams a scenario and obeys commands.
 
 It sends real JPEG frames (a face photograph shipped with scikit-image) with its own,
-client-side emotion estimate for the scenario's emotion (the photograph shows only one),
-sound levels and head pitch; it acknowledges every command, drives its simulated base,
-and stops when drive commands go stale (the deadman) or the link drops.
+client-side emotion estimate for the scenario's emotion. The photograph smiles; in a
+distressed phase the camera shows it with the mouth hidden, as behind a hand, which the
+server's expression model reads as a negative emotion (fear, surprise), so the server's
+reading and the scenario agree. It also sends sound levels and head pitch; it acknowledges
+every command, drives its simulated base, and stops when drive commands go stale (the
+deadman) or the link drops.
 """
 
 import asyncio
@@ -29,6 +32,15 @@ SPEED_CM_S = 50.0
 TURN_DEG_S = 90.0
 
 
+def hide_mouth(photo: np.ndarray, face: tuple[int, int, int, int]) -> np.ndarray:
+    """The photograph with the lower third of the face blurred, as behind a hand."""
+    x, y, w, h = face
+    covered = photo.copy()
+    lower = (slice(y + h * 65 // 100, y + h), slice(x, x + w))
+    covered[lower] = cv2.GaussianBlur(covered[lower], (41, 41), 0)
+    return covered
+
+
 class FaceCamera:
     """The robot's camera looking at the patient: a real face photograph, as large in the frame
     as a 14 cm wide face at that distance would be through a lens of the given field of view."""
@@ -39,14 +51,20 @@ class FaceCamera:
         x, y, w, h = largest_face(photo)
         # The face and a margin around it, so the detector sees a head, not a cut-out.
         top, left = max(0, y - h // 2), max(0, x - w // 2)
-        self.portrait = photo[top : y + h + h // 2, left : x + w + w // 2]
-        self.face_fraction = w / self.portrait.shape[1]
+        crop = (slice(top, y + h + h // 2), slice(left, x + w + w // 2))
+        self.portraits = {
+            "smiling": photo[crop],
+            "distressed": hide_mouth(photo, (x, y, w, h))[crop],
+        }
+        self.face_fraction = w / self.portraits["smiling"].shape[1]
 
-    def jpeg(self, distance_cm: float) -> bytes:
+    def jpeg(self, distance_cm: float, face: str | None = None) -> bytes:
+        """The frame at that distance; ``face`` is the scenario's (distressed or anything else)."""
+        portrait = self.portraits["distressed" if face == "distressed" else "smiling"]
         focal_px = (self.width / 2) / math.tan(math.radians(self.fov_deg) / 2)
         face_px = focal_px * AVERAGE_FACE_WIDTH_CM / max(10.0, distance_cm)
-        scale = face_px / (self.face_fraction * self.portrait.shape[1])
-        portrait = cv2.resize(self.portrait, None, fx=scale, fy=scale)
+        scale = face_px / (self.face_fraction * portrait.shape[1])
+        portrait = cv2.resize(portrait, None, fx=scale, fy=scale)
         frame = np.full((self.height, self.width, 3), 200, np.uint8)
         ph, pw = portrait.shape[:2]
         top, left = (self.height - ph) // 2, (self.width - pw) // 2
@@ -220,7 +238,7 @@ class SimulatedRobot:
             emotions=emotions,
         )
         self.base.tick(time.time())
-        await socket.send(self.camera.jpeg(self.distance_cm))
+        await socket.send(self.camera.jpeg(self.distance_cm, reading.face))
         self.tally.observations += 1
 
     async def _telemetry(self, socket) -> None:

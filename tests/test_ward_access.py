@@ -194,3 +194,22 @@ async def test_the_charge_nurse_hears_the_escalation_on_whichever_ward_she_watch
     assert await theirs.receive_nothing(timeout=0.3)
     await hers.disconnect()
     await theirs.disconnect()
+
+
+def test_a_patient_name_with_markup_is_shown_as_text_on_every_page(client, nurse, visit):
+    patient = visit.patient
+    patient.full_name = '<script>alert("x")</script> Ellis'
+    patient.clinical_notes = "<b>bold</b>"
+    patient.save()
+    stream(visit, 0, 6, face="distressed")
+    client.force_login(nurse)
+    pages = [
+        reverse("dashboard-ward", args=[patient.ward_id]),
+        reverse("dashboard-patients"),
+        reverse("dashboard-patient", args=[patient.pk]),
+        reverse("dashboard-patient-report", args=[patient.pk]) + "?from=2026-12-01",
+    ]
+    for url in pages:
+        text = client.get(url).content.decode()
+        assert "&lt;script&gt;alert(&quot;x&quot;)&lt;/script&gt; Ellis" in text, url
+        assert '<script>alert("x")' not in text and "<b>bold</b>" not in text, url
