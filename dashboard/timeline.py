@@ -1,13 +1,20 @@
-"""The points of a patient's emotion timeline: the same summaries the ward socket pushes live."""
+"""The points of a patient's emotion timeline, and what the robot saw at one of its moments.
+
+Points are the same summaries the ward socket pushes live, so a page that loads history and
+then listens draws one curve.
+"""
 
 import datetime
 
+from django.urls import reverse
 from django.utils import timezone
 
 from robot.events import decision_summary
-from robot.models import Decision
+from robot.models import Decision, Observation
 
 MAX_POINTS = 20_000
+# A click on the timeline shows the frame recorded nearest that moment, if one is this close.
+NEAREST_FRAME_S = 5.0
 
 
 def timeline(patient, hours: float) -> list[dict]:
@@ -18,3 +25,43 @@ def timeline(patient, hours: float) -> list[dict]:
         .order_by("-ts")[:MAX_POINTS]
     )
     return [decision_summary(decision) for decision in reversed(decisions)]
+
+
+def nearest_frame(patient, at: datetime.datetime, within_s: float = NEAREST_FRAME_S):
+    """The patient's recorded observation closest to ``at``, or None beyond ``within_s``."""
+    window = datetime.timedelta(seconds=within_s)
+    recorded = Observation.objects.filter(visit__patient=patient).exclude(frame="")
+    before = recorded.filter(ts__lte=at, ts__gte=at - window).order_by("-ts").first()
+    after = recorded.filter(ts__gt=at, ts__lte=at + window).order_by("ts").first()
+    candidates = [o for o in (before, after) if o is not None]
+    return min(candidates, key=lambda o: abs(o.ts - at), default=None)
+
+
+def moment(patient, at: datetime.datetime) -> dict:
+    """What the robot saw nearest ``at`` and what it decided from it, for the patient page."""
+    observation = nearest_frame(patient, at)
+    if observation is None:
+        return {
+            "at": at.isoformat(),
+            "frame": None,
+            "message": f"No frame was recorded within {NEAREST_FRAME_S:g} s of this moment.",
+        }
+    decision = Decision.objects.filter(observation=observation).first()
+    recording = reverse("dashboard-recording", args=[patient.pk, observation.visit_id])
+    return {
+        "at": at.isoformat(),
+        "frame": reverse("dashboard-frame", args=[observation.pk]),
+        "observation": observation.pk,
+        "ts": observation.ts.isoformat(),
+        "sound_db": observation.sound_db,
+        "recording": f"{recording}?at={observation.pk}",
+        "decision": None
+        if decision is None
+        else {
+            "actions": decision.actions,
+            "expression": decision.expression,
+            "call": decision.appraisal.get("call"),
+            "call_raised": decision.call_raised,
+            "explanation": decision.explain(),
+        },
+    }

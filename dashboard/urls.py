@@ -12,6 +12,7 @@ urlpatterns = [
     path("patients/<int:pk>/", views.patient_detail, name="dashboard-patient"),
     path("patients/<int:pk>/edit/", views.patient_edit, name="dashboard-patient-edit"),
     path("patients/<int:pk>/timeline.json", views.patient_timeline, name="dashboard-timeline"),
+    path("patients/<int:pk>/moment.json", views.patient_moment, name="dashboard-moment"),
     path(
         "patients/<int:pk>/visits/<int:visit_id>/recording/",
         views.recording,

@@ -1,4 +1,5 @@
 import csv
+import datetime
 
 from django.contrib import messages
 from django.contrib.auth.decorators import login_required, permission_required
@@ -8,6 +9,8 @@ from django.db.models.functions import Cast
 from django.http import FileResponse, HttpResponse, JsonResponse
 from django.shortcuts import get_object_or_404, redirect, render
 from django.urls import reverse
+from django.utils import timezone
+from django.utils.dateparse import parse_datetime
 from django.views.decorators.cache import never_cache
 from django.views.decorators.http import require_POST
 
@@ -16,7 +19,7 @@ from dashboard.access import patients_of, robots_of, wards_of
 from dashboard.exports import fhir_bundle, safe_cell, write_alerts, write_decisions
 from dashboard.forms import PatientForm, SurveyForm
 from dashboard.models import Alert, Survey
-from dashboard.timeline import timeline
+from dashboard.timeline import moment, timeline
 from robot import commands
 from robot.models import Decision, Observation, RobotSession, Visit
 
@@ -160,18 +163,38 @@ def patient_timeline(request, pk):
 
 
 @_can("robot.view_recording")
+def patient_moment(request, pk):
+    """The frame recorded nearest ``?at=`` (ISO time) and the decision made from it."""
+    patient = get_object_or_404(patients_of(request.user), pk=pk)
+    try:
+        at = parse_datetime(request.GET.get("at", ""))
+    except ValueError:
+        at = None
+    if at is None:
+        return JsonResponse(
+            {"error": "at must be a date and time like 2026-12-31T09:30:00Z"}, status=400
+        )
+    if timezone.is_naive(at):
+        at = timezone.make_aware(at, datetime.UTC)
+    return JsonResponse(moment(patient, at))
+
+
+@_can("robot.view_recording")
 def recording(request, pk, visit_id):
     visits = Visit.objects.filter(patient__in=patients_of(request.user))
     visit = get_object_or_404(visits.select_related("patient", "robot"), pk=visit_id, patient_id=pk)
     frames = []
-    for observation in visit.observations.exclude(frame="").select_related("decision"):
+    recorded = visit.observations.exclude(frame="").select_related("decision").order_by("ts")
+    for observation in recorded:
         decision = getattr(observation, "decision", None)
         frames.append(
             {
+                "observation": observation.pk,
                 "url": reverse("dashboard-frame", args=[observation.pk]),
                 "ts": observation.ts.timestamp(),
                 "sound_db": observation.sound_db,
                 "call": decision.appraisal["call"] if decision else None,
+                "valence": decision.perception.get("valence") if decision else None,
                 "actions": decision.actions if decision else [],
             }
         )

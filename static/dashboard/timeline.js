@@ -57,8 +57,49 @@ const layout = {
   legend: { orientation: "h" },
 };
 
+// Plotly gives a date axis' values as "2026-12-01 09:00:01.2", in UTC as the points were sent.
+const utc = (x) => new Date(`${String(x).replace(" ", "T")}Z`);
+
+async function showMoment(x) {
+  const panel = document.getElementById("moment");
+  const field = (name) => panel.querySelector(`[data-field="${name}"]`);
+  const at = utc(x);
+  const response = await fetch(`${box.dataset.momentUrl}?at=${encodeURIComponent(at.toISOString())}`, {
+    credentials: "same-origin",
+  });
+  const moment = await response.json();
+  panel.hidden = false;
+  field("when").textContent = at.toLocaleString();
+  field("explanation").replaceChildren();
+  if (!moment.frame) {
+    field("message").textContent = moment.message || moment.error;
+    field("figure").hidden = true;
+    field("recording").hidden = true;
+    return;
+  }
+  const seen = new Date(moment.ts).toLocaleTimeString();
+  const sound = moment.sound_db === null ? "sound not measured" : `${moment.sound_db.toFixed(0)} dB`;
+  field("message").textContent = `The frame recorded at ${seen}, ${sound}.`;
+  field("frame").src = moment.frame;
+  field("frame").dataset.observation = String(moment.observation);
+  field("figure").hidden = false;
+  const decision = moment.decision;
+  field("caption").textContent = decision
+    ? `Decided: ${decision.actions.join(", ").replace(/_/g, " ") || "no action"}; ${decision.expression}` +
+      (decision.call_raised ? "; called the nurses" : "")
+    : "No decision was made from this frame.";
+  for (const line of decision ? decision.explanation : []) {
+    const item = document.createElement("li");
+    item.textContent = line;
+    field("explanation").append(item);
+  }
+  field("recording").href = moment.recording;
+  field("recording").hidden = false;
+}
+
 async function start() {
   await Plotly.newPlot(box, traces, layout, { responsive: true, displaylogo: false });
+  if (box.dataset.momentUrl) box.on("plotly_click", (event) => showMoment(event.points[0].x));
   const response = await fetch(`${box.dataset.url}?hours=24`, { credentials: "same-origin" });
   const data = await response.json();
   add(data.points);
