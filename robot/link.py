@@ -10,7 +10,8 @@ from django.utils import timezone
 
 from robot import commands
 from robot.models import Observation, Patient, Robot, RobotCommand, RobotSession, Visit
-from robot.protocol import ObservationMessage, ProtocolError, pcm_level_db
+from robot.perception.voice import pcm_level_db
+from robot.protocol import ObservationMessage, ProtocolError
 from robot.queue import enqueue
 from robot.tasks import process_observation
 

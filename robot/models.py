@@ -444,3 +444,81 @@ class Decision(models.Model):
 
     def explain(self) -> list[str]:
         return explain(self)
+
+
+class PerceptionModel(models.Model):
+    """A trained perception model: its file, what it reads, how it was trained and scored.
+
+    At most one model per modality is active; workers load it once and follow an activation.
+    With none active, a modality uses the model shipped with RNA (or none, for speech).
+    """
+
+    class Modality(models.TextChoices):
+        FACE = "face", "facial expression"
+        SPEECH = "speech", "speech emotion"
+        GESTURE = "gesture", "head gesture"
+
+    modality = models.CharField(max_length=10, choices=Modality.choices)
+    version = models.PositiveIntegerField(editable=False)
+    architecture = models.CharField(max_length=32)
+    classes = models.JSONField(help_text="Output classes, in the network's order.")
+    file = models.FileField(upload_to="perception_models/")
+    metadata = models.JSONField(
+        default=dict, blank=True, help_text="Training data, settings, metrics, confusion matrix."
+    )
+    is_active = models.BooleanField(default=False)
+    created_at = models.DateTimeField(default=timezone.now)
+    note = models.CharField(max_length=200, blank=True)
+
+    class Meta:
+        ordering = ["modality", "-version"]
+        constraints = [
+            models.UniqueConstraint(
+                fields=["modality", "version"], name="one_perception_model_per_version"
+            ),
+            models.UniqueConstraint(
+                fields=["modality"],
+                condition=models.Q(is_active=True),
+                name="one_active_perception_model_per_modality",
+                violation_error_message="Only one model per modality can be active.",
+            ),
+        ]
+
+    def __str__(self) -> str:
+        active = " (active)" if self.is_active else ""
+        return f"{self.modality} model v{self.version} ({self.architecture}){active}"
+
+
+class FaceEnrolment(models.Model):
+    """One enrolled face of a patient or a clinician: the embedding of one photo.
+
+    The embedding is what recognition needs; the photo itself is kept only for a patient who
+    consented to recording, and never for a clinician.
+    """
+
+    patient = models.ForeignKey(
+        Patient, on_delete=models.CASCADE, null=True, blank=True, related_name="faces"
+    )
+    user = models.ForeignKey(
+        settings.AUTH_USER_MODEL,
+        on_delete=models.CASCADE,
+        null=True,
+        blank=True,
+        related_name="robot_faces",
+    )
+    embedding = models.JSONField(help_text="128 numbers: dlib's face embedding of the photo.")
+    photo = models.FileField(upload_to="faces/", blank=True)
+    created_at = models.DateTimeField(default=timezone.now)
+
+    class Meta:
+        ordering = ["-created_at"]
+        constraints = [
+            models.CheckConstraint(
+                condition=models.Q(patient__isnull=False, user__isnull=True)
+                | models.Q(patient__isnull=True, user__isnull=False),
+                name="a_face_is_a_patients_or_a_users",
+            )
+        ]
+
+    def __str__(self) -> str:
+        return f"face of {self.patient or self.user}"

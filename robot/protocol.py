@@ -6,10 +6,7 @@ message holding that JPEG. Server → robot messages carry the same envelope. Th
 specification, with units and error codes, is robot/PROTOCOL.md; this module is its code.
 """
 
-import base64
-import binascii
 import json
-import math
 import time
 import uuid
 from typing import Annotated, Any, Literal
@@ -161,23 +158,6 @@ def check_jpeg(data: bytes, max_bytes: int) -> np.ndarray:
     if image is None:
         raise ProtocolError("bad_jpeg", "the frame is not a decodable JPEG image", "frame")
     return image
-
-
-def pcm_level_db(pcm: Pcm, calibration_db: float) -> float:
-    """Sound level of a PCM chunk (base64, 16-bit little-endian mono): dBFS + calibration."""
-    try:
-        raw = base64.b64decode(pcm.samples, validate=True)
-    except (binascii.Error, ValueError):
-        raise ProtocolError("bad_message", "pcm.samples: not base64", "pcm.samples") from None
-    if len(raw) % 2 or not raw:
-        raise ProtocolError("bad_message", "pcm.samples: not 16-bit samples", "pcm.samples")
-    samples = np.frombuffer(raw, dtype="<i2").astype(np.float64)
-    if samples.size > pcm.rate:
-        raise ProtocolError("bad_message", "pcm.samples: longer than one second", "pcm.samples")
-    rms = math.sqrt(float(np.mean(samples**2)))
-    if rms == 0:
-        return 0.0
-    return max(0.0, min(140.0, 20 * math.log10(rms / 32768.0) + calibration_db))
 
 
 # ---------------------------------------------------------------- server -> robot

@@ -8,6 +8,7 @@ from django.utils import timezone
 
 from robot.approach import guide
 from robot.cognition.pipeline import decide
+from robot.perception.worker import perceive
 from robot.recording import purge_expired
 
 
@@ -30,7 +31,7 @@ def ping() -> dict:
 def process_observation(observation_id: int) -> int | None:
     """Perceive and decide on one stored observation; safe to run again (acks_late)."""
     guide(observation_id)
-    decision = decide(observation_id)
+    decision = decide(observation_id, perceive(observation_id))
     return decision.pk if decision else None
 
 

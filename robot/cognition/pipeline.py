@@ -84,8 +84,12 @@ def refuse(observation: Observation, reason: str) -> None:
     logger.warning("observation %s refused: %s", observation.pk, reason)
 
 
-def decide(observation_id: int) -> Decision | None:
-    """Turn a stored observation into its decision; None when there is nothing to decide."""
+def decide(observation_id: int, perceived=None) -> Decision | None:
+    """Turn a stored observation into its decision; None when there is nothing to decide.
+
+    ``perceived`` is what the perception stage read from the observation's frame
+    (a ``robot.perception.worker.Perceived``); it joins the observation's own readings.
+    """
     with transaction.atomic():
         observation = (
             Observation.objects.select_for_update()
@@ -105,7 +109,7 @@ def decide(observation_id: int) -> Decision | None:
         if state.last_ts is not None and observation.ts < state.last_ts:
             refuse(observation, f"older than an observation already applied ({state.last_ts})")
             return None
-        decision = _decide(observation, state)
+        decision = _decide(observation, state, perceived)
         keep_or_discard_frame(observation, decision)
         commands_for_decision(decision)
         events.decision_made.send(sender=Decision, decision=decision)
@@ -113,8 +117,8 @@ def decide(observation_id: int) -> Decision | None:
         return decision
 
 
-def _decide(observation: Observation, state: AppraisalState) -> Decision:
-    timings = {}
+def _decide(observation: Observation, state: AppraisalState, perceived=None) -> Decision:
+    timings = dict(perceived.timings_ms) if perceived else {}
     clock = time.perf_counter()
 
     def lap(stage: str) -> None:
@@ -127,6 +131,9 @@ def _decide(observation: Observation, state: AppraisalState) -> Decision:
     patient = visit.patient
     ts = observation.ts.timestamp()
     facts = facts_for(patient.ward_id)
+    if perceived is not None:
+        perceived.apply(observation)
+        observation.save(update_fields=["emotions", "environment", "head_pitch"])
     try:
         fused = fuse(choose_estimates(observation.emotions))
     except PerceptionError as error:
@@ -169,7 +176,7 @@ def _decide(observation: Observation, state: AppraisalState) -> Decision:
         robot=observation.robot,
         ts=observation.ts,
         inputs={**inputs, "defaulted": sorted(result.defaulted)},
-        perception=fused.as_dict(),
+        perception={**fused.as_dict(), **({"frame": perceived.frame} if perceived else {})},
         memberships=result.memberships,
         rule_strengths=[
             {"rule": number, "text": text, "strength": strength}
