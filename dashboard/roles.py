@@ -64,6 +64,9 @@ _RUN_THE_SYSTEM = [
     "dashboard.add_wardmembership",
     "dashboard.change_wardmembership",
     "dashboard.delete_wardmembership",
+    # Lift a sign-in lockout (django-axes) before its cool-off ends.
+    "axes.view_accessattempt",
+    "axes.delete_accessattempt",
 ]
 
 ROLE_PERMISSIONS: dict[str, list[str]] = {

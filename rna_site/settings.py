@@ -6,6 +6,7 @@ PostgreSQL; ``REDIS_URL`` moves the channel layer and the Celery broker to Redis
 several ASGI servers and Celery workers on any number of machines share one state.
 """
 
+import datetime
 import os
 import secrets
 from pathlib import Path
@@ -51,6 +52,17 @@ SESSION_COOKIE_SECURE = HTTPS
 CSRF_COOKIE_SECURE = HTTPS
 if HTTPS:
     SECURE_PROXY_SSL_HEADER = ("HTTP_X_FORWARDED_PROTO", "https")
+    # Browsers go to HTTPS on their own from the second visit (a year, the usual value).
+    SECURE_SSL_REDIRECT = env_bool("RNA_SSL_REDIRECT", True)
+    SECURE_HSTS_SECONDS = env_int("RNA_HSTS_SECONDS", 365 * 24 * 3600, minimum=0)
+    SECURE_HSTS_INCLUDE_SUBDOMAINS = env_bool("RNA_HSTS_INCLUDE_SUBDOMAINS", True)
+    # Only a header: the host joins browsers' preload list only if someone submits it.
+    SECURE_HSTS_PRELOAD = env_bool("RNA_HSTS_PRELOAD", True)
+# Pages are never framed by another site, nor sniffed into another content type.
+X_FRAME_OPTIONS = "DENY"
+SECURE_CONTENT_TYPE_NOSNIFF = True
+SECURE_REFERRER_POLICY = "same-origin"
+SECURE_CROSS_ORIGIN_OPENER_POLICY = "same-origin"
 SESSION_COOKIE_AGE = env_int("RNA_SESSION_SECONDS", 12 * 3600, minimum=300)
 
 INSTALLED_APPS = [
@@ -63,6 +75,7 @@ INSTALLED_APPS = [
     "whitenoise.runserver_nostatic",
     "django.contrib.staticfiles",
     "channels",
+    "axes",
     "robot",
     "dashboard",
 ]
@@ -76,7 +89,25 @@ MIDDLEWARE = [
     "django.contrib.auth.middleware.AuthenticationMiddleware",
     "django.contrib.messages.middleware.MessageMiddleware",
     "django.middleware.clickjacking.XFrameOptionsMiddleware",
+    # Last, as django-axes asks: it turns a locked-out sign-in into the lockout page.
+    "axes.middleware.AxesMiddleware",
 ]
+
+# Sign-in is throttled: after AXES_FAILURE_LIMIT wrong passwords for one username from one
+# address, that pair is locked out for the cool-off time (an admin can lift it sooner in
+# the admin, "Access attempts"). A ward's shared computer does not lock out every nurse.
+AUTHENTICATION_BACKENDS = [
+    "axes.backends.AxesStandaloneBackend",
+    "django.contrib.auth.backends.ModelBackend",
+]
+AXES_FAILURE_LIMIT = env_int("RNA_SIGN_IN_FAILURE_LIMIT", 5, minimum=1)
+AXES_COOLOFF_TIME = datetime.timedelta(
+    minutes=env_int("RNA_SIGN_IN_LOCKOUT_MINUTES", 15, minimum=1)
+)
+AXES_LOCKOUT_PARAMETERS = [["username", "ip_address"]]
+AXES_RESET_ON_SUCCESS = True
+AXES_LOCKOUT_TEMPLATE = "registration/locked_out.html"
+AXES_VERBOSE = False
 
 ROOT_URLCONF = "rna_site.urls"
 ASGI_APPLICATION = "rna_site.asgi.application"

@@ -38,7 +38,8 @@ def test_the_printed_nurse_password_signs_in_and_shows_the_ward(client):
     lines = out.getvalue().splitlines()
     nurse_line = next(line for line in lines if line.strip().startswith("nurse"))
     password = nurse_line.split()[1]
-    assert client.login(username="nurse", password=password)
+    signed_in = client.post(reverse("login"), {"username": "nurse", "password": password})
+    assert signed_in.status_code == 302
     ward = Ward.objects.get()
     page = client.get(reverse("dashboard-ward", args=[ward.pk]))
     assert page.status_code == 200
