@@ -1,6 +1,10 @@
-from django.contrib import admin
+from django.contrib import admin, messages
+from django.db import transaction
 
-from dashboard.models import Alert, Survey, WardMembership
+from dashboard.models import Alert, AuditEntry, Survey, WardMembership
+from dashboard.workbench import audit, versions
+from robot.admin import RuleBaseVersionAdmin
+from robot.models import RuleBaseVersion
 
 
 @admin.register(WardMembership)
@@ -25,3 +29,48 @@ class AlertAdmin(admin.ModelAdmin):
 class SurveyAdmin(admin.ModelAdmin):
     list_display = ["patient", "recorded_at", "recorded_by", *Survey.QUESTIONS]
     readonly_fields = ["recorded_by", "recorded_at"]
+
+
+@admin.register(AuditEntry)
+class AuditEntryAdmin(admin.ModelAdmin):
+    """The audit log is written by the workbench and read here; nobody edits history."""
+
+    list_display = ["at", "actor", "action", "summary"]
+    list_filter = ["action"]
+    search_fields = ["summary", "actor__username"]
+
+    def has_add_permission(self, request):
+        return False
+
+    def has_change_permission(self, request, obj=None):
+        return False
+
+    def has_delete_permission(self, request, obj=None):
+        return False
+
+
+class AuditedRuleBaseVersionAdmin(RuleBaseVersionAdmin):
+    """Versions saved or activated in the Django admin reach the audit log too."""
+
+    def save_model(self, request, obj, form, change):
+        super().save_model(request, obj, form, change)
+        audit.record(
+            request.user,
+            audit.Action.VERSION_SAVED,
+            f"saved v{obj.pk} in the administration" + (f": {obj.note}" if obj.note else ""),
+            version=obj,
+        )
+
+    @admin.action(description="Activate this version", permissions=["activate"])
+    def activate(self, request, queryset):
+        if queryset.count() != 1:
+            self.message_user(request, "Choose exactly one version to activate.", messages.ERROR)
+            return
+        version = queryset.get()
+        with transaction.atomic():
+            versions.activate(version, request.user)
+        self.message_user(request, f"Rule base v{version.pk} is now active; the robots use it now.")
+
+
+admin.site.unregister(RuleBaseVersion)
+admin.site.register(RuleBaseVersion, AuditedRuleBaseVersionAdmin)

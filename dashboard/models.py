@@ -147,3 +147,131 @@ class Survey(models.Model):
 
     def __str__(self) -> str:
         return f"survey of {self.patient.full_name} on {self.recorded_at:%Y-%m-%d}"
+
+
+class Draft(models.Model):
+    """A rule base an expert is editing: inputs, outputs, terms and rules, not yet a version.
+
+    ``spec`` is the rule base as plain data (see ``dashboard.workbench.spec``); it becomes a
+    ``RuleBaseVersion`` only when the expert saves it.
+    """
+
+    title = models.CharField(max_length=120)
+    spec = models.JSONField()
+    base_version = models.ForeignKey(
+        "robot.RuleBaseVersion",
+        on_delete=models.SET_NULL,
+        null=True,
+        blank=True,
+        related_name="drafts",
+        help_text="The version this draft started from.",
+    )
+    author = models.ForeignKey(
+        settings.AUTH_USER_MODEL, on_delete=models.SET_NULL, null=True, related_name="+"
+    )
+    created_at = models.DateTimeField(default=timezone.now)
+    updated_at = models.DateTimeField(auto_now=True)
+    saved_as = models.ForeignKey(
+        "robot.RuleBaseVersion",
+        on_delete=models.SET_NULL,
+        null=True,
+        blank=True,
+        related_name="+",
+        help_text="The version this draft was last saved as.",
+    )
+
+    class Meta:
+        ordering = ["-updated_at", "-pk"]
+
+    def __str__(self) -> str:
+        return self.title
+
+
+class AuditEntry(models.Model):
+    """Who changed the robot's knowledge, when, what, and the state before and after."""
+
+    class Action(models.TextChoices):
+        DRAFT_STARTED = "draft.started", "started a draft"
+        RULES_CHANGED = "rules.changed", "changed rules"
+        TERM_CHANGED = "term.changed", "changed a term"
+        TERM_ADDED = "term.added", "added a term"
+        TERM_RENAMED = "term.renamed", "renamed a term"
+        TERM_DELETED = "term.deleted", "deleted a term"
+        VARIABLE_ADDED = "variable.added", "added a variable"
+        VERSION_SAVED = "version.saved", "saved a version"
+        VERSION_IMPORTED = "version.imported", "imported a rule base"
+        VERSION_ACTIVATED = "version.activated", "activated a version"
+        VERSION_ROLLED_BACK = "version.rolled_back", "rolled back to a version"
+        WEIGHTS_CHANGED = "weights.changed", "changed weights"
+        WEIGHTS_REVERTED = "weights.reverted", "reverted a weight change"
+
+    at = models.DateTimeField(default=timezone.now)
+    actor = models.ForeignKey(
+        settings.AUTH_USER_MODEL, on_delete=models.SET_NULL, null=True, related_name="+"
+    )
+    action = models.CharField(max_length=24, choices=Action.choices)
+    summary = models.CharField(max_length=300)
+    before = models.JSONField(null=True, blank=True)
+    after = models.JSONField(null=True, blank=True)
+    draft = models.ForeignKey(
+        Draft, on_delete=models.SET_NULL, null=True, blank=True, related_name="audit"
+    )
+    version = models.ForeignKey(
+        "robot.RuleBaseVersion",
+        on_delete=models.SET_NULL,
+        null=True,
+        blank=True,
+        related_name="+",
+    )
+    weight_change = models.ForeignKey(
+        "robot.WeightChange",
+        on_delete=models.SET_NULL,
+        null=True,
+        blank=True,
+        related_name="+",
+    )
+
+    class Meta:
+        ordering = ["-at", "-pk"]
+        verbose_name_plural = "audit entries"
+
+    def __str__(self) -> str:
+        return f"{self.at:%Y-%m-%d %H:%M} {self.actor}: {self.summary}"
+
+
+class ReplayRun(models.Model):
+    """A backtest: recorded observations of a patient or ward re-run through a draft."""
+
+    class Status(models.TextChoices):
+        PENDING = "pending", "waiting"
+        RUNNING = "running", "running"
+        DONE = "done", "done"
+        FAILED = "failed", "failed"
+
+    draft = models.ForeignKey(Draft, on_delete=models.SET_NULL, null=True, related_name="replays")
+    fcl = models.TextField(help_text="The draft as it was when the replay started.")
+    patient = models.ForeignKey(Patient, on_delete=models.CASCADE, null=True, blank=True)
+    ward = models.ForeignKey(Ward, on_delete=models.CASCADE, null=True, blank=True)
+    start = models.DateTimeField()
+    end = models.DateTimeField()
+    created_by = models.ForeignKey(
+        settings.AUTH_USER_MODEL, on_delete=models.SET_NULL, null=True, related_name="+"
+    )
+    created_at = models.DateTimeField(default=timezone.now)
+    status = models.CharField(max_length=8, choices=Status.choices, default=Status.PENDING)
+    done = models.PositiveIntegerField(default=0)
+    total = models.PositiveIntegerField(default=0)
+    result = models.JSONField(null=True, blank=True)
+    error = models.TextField(blank=True)
+
+    class Meta:
+        ordering = ["-created_at", "-pk"]
+        constraints = [
+            models.CheckConstraint(
+                condition=models.Q(patient__isnull=False) | models.Q(ward__isnull=False),
+                name="replay_of_a_patient_or_a_ward",
+            )
+        ]
+
+    def __str__(self) -> str:
+        return f"replay {self.pk} of {self.patient or self.ward}"

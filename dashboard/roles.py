@@ -46,6 +46,7 @@ _SHAPE_KNOWLEDGE = [
     "robot.add_knowledgefact",
     "robot.change_knowledgefact",
     "robot.delete_knowledgefact",
+    "dashboard.view_auditentry",
 ]
 _RUN_THE_SYSTEM = [
     "robot.add_ward",

@@ -1,4 +1,4 @@
-from django.urls import path
+from django.urls import include, path
 from django.views.generic import RedirectView
 
 from dashboard import views
@@ -38,4 +38,5 @@ urlpatterns = [
         views.robot_token_revoke,
         name="dashboard-robot-token-revoke",
     ),
+    path("workbench/", include("dashboard.workbench.urls")),
 ]

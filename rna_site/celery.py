@@ -31,6 +31,9 @@ def create_app(name: str = "rna") -> Celery:
         "escalate-overdue-alerts": {"task": "dashboard.escalate_overdue_alerts", "schedule": 10},
     }
     app.autodiscover_tasks()
+    # Packages inside an app whose tasks a worker must know too (autodiscovery looks only
+    # for each app's own tasks module).
+    app.autodiscover_tasks(["dashboard.workbench"])
     return app
 
 

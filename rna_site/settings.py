@@ -269,5 +269,7 @@ LOGGING = {
         "django": {"level": "INFO" if LOG_LEVEL == "DEBUG" else LOG_LEVEL},
         # One line per task is noise at 5 frames a second; failures are still logged.
         "celery.app.trace": {"level": "DEBUG" if LOG_LEVEL == "DEBUG" else "WARNING"},
+        # Every sign-in would be a line; lockouts are warnings and still logged.
+        "axes": {"level": "DEBUG" if LOG_LEVEL == "DEBUG" else "WARNING"},
     },
 }

@@ -1,0 +1,1 @@
+"""The expert workbench: drafts of the rule base, versions, weights, sandbox, replay, audit."""
