@@ -12,6 +12,7 @@ urlpatterns = [
     path("drafts/<int:pk>/terms/", views.draft_terms, name="workbench-draft-terms"),
     path("drafts/<int:pk>/variables/", views.draft_variables, name="workbench-draft-variables"),
     path("drafts/<int:pk>/sandbox/", views.draft_sandbox, name="workbench-draft-sandbox"),
+    path("drafts/<int:pk>/surface.json", views.draft_surface, name="workbench-draft-surface"),
     path("drafts/<int:pk>/save/", views.draft_save, name="workbench-draft-save"),
     path(
         "drafts/<int:pk>/export.<str:fmt>",

@@ -17,6 +17,7 @@ from dashboard.models import Draft, ReplayRun
 from dashboard.views import _can
 from dashboard.workbench import audit, drafts, replay, sandbox, versions
 from dashboard.workbench import spec as specs
+from dashboard.workbench import surface as surfaces
 from dashboard.workbench import weights as weighting
 from dashboard.workbench.forms import (
     ImportForm,
@@ -237,6 +238,41 @@ def draft_sandbox(request, pk):
         return JsonResponse({"error": "inputs must be numbers"}, status=400)
     except fkbs.FKBSError as error:
         return JsonResponse({"error": str(error)}, status=400)
+    return JsonResponse(result)
+
+
+@_can(EDIT)
+@require_GET
+def draft_surface(request, pk):
+    """``?output=&x=&y=`` with ``held.<input>=`` values; ``minus=active`` or a version id
+    draws the draft minus that version."""
+    draft = get_object_or_404(Draft, pk=pk)
+    params = request.GET
+    minus = params.get("minus", "")
+    try:
+        held = {key[5:]: float(value) for key, value in params.items() if key.startswith("held.")}
+        grid = surfaces.Grid(
+            output=params.get("output", ""),
+            x=params.get("x", ""),
+            y=params.get("y", ""),
+            held=held,
+            steps=int(params.get("steps", 101)),
+        )
+        other = None
+        if minus:
+            version = (
+                RuleBaseVersion.objects.filter(is_active=True).first()
+                if minus == "active"
+                else RuleBaseVersion.objects.filter(pk=int(minus)).first()
+            )
+            if version is None:
+                raise surfaces.SurfaceError(f"no rule-base version {minus!r} to subtract")
+            other = specs.spec_from_fcl(version.fcl)
+        result = surfaces.surface(draft.spec, grid, facts_for(None), minus=other)
+    except (surfaces.SurfaceError, drafts.DraftError) as error:
+        return JsonResponse({"error": str(error)}, status=400)
+    except ValueError:
+        return JsonResponse({"error": "held values and steps must be numbers"}, status=400)
     return JsonResponse(result)
 
 
