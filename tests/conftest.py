@@ -19,7 +19,9 @@ from dashboard.roles import ADMIN, EXPERT, NURSE, assign_role
 from rna_site.settings import redis_channel_layers
 from robot.models import Patient, Robot, Ward
 
-TEST_REDIS_DB = 15
+# Flushed around tests: never a database anything else keeps data in. Two runs side by side
+# (two checkouts on one machine) give each its own.
+TEST_REDIS_DB = int(os.environ.get("RNA_TEST_REDIS_DB", "15"))
 PASSWORD = "correct-horse-battery-staple"
 
 
