@@ -1,4 +1,4 @@
-from django.contrib import admin, messages
+from django.contrib import admin
 from django.db import transaction
 
 from dashboard.models import Alert, AuditEntry, Survey, WardMembership
@@ -61,15 +61,9 @@ class AuditedRuleBaseVersionAdmin(RuleBaseVersionAdmin):
             version=obj,
         )
 
-    @admin.action(description="Activate this version", permissions=["activate"])
-    def activate(self, request, queryset):
-        if queryset.count() != 1:
-            self.message_user(request, "Choose exactly one version to activate.", messages.ERROR)
-            return
-        version = queryset.get()
-        with transaction.atomic():
-            versions.activate(version, request.user)
-        self.message_user(request, f"Rule base v{version.pk} is now active; the robots use it now.")
+    @transaction.atomic
+    def activate_version(self, request, version) -> None:
+        versions.activate(version, request.user)
 
 
 admin.site.unregister(RuleBaseVersion)

@@ -92,8 +92,11 @@ class RuleBaseVersionAdmin(admin.ModelAdmin):
             self.message_user(request, "Choose exactly one version to activate.", messages.ERROR)
             return
         version = queryset.get()
+        self.activate_version(request, version)
+        self.message_user(request, f"Rule base v{version.pk} is now active; the robots use it now.")
+
+    def activate_version(self, request, version) -> None:
         activate_version(version)
-        self.message_user(request, f"{version} is now active; the robots use it from now on.")
 
     def has_activate_permission(self, request):
         return request.user.has_perm("robot.activate_rulebaseversion")
