@@ -13,6 +13,7 @@ from robot.models import Observation, Patient, Robot, RobotCommand, RobotSession
 from robot.perception.voice import pcm_level_db
 from robot.protocol import ObservationMessage, ProtocolError
 from robot.queue import enqueue
+from robot.shedding import shed_backlog
 from robot.tasks import process_observation
 
 
@@ -78,7 +79,11 @@ def store_observation(
     message: ObservationMessage,
     jpeg: bytes | None,
 ) -> Observation:
-    """Store one observation and queue it for cognition once committed."""
+    """Store one observation and queue it for cognition once committed.
+
+    The robot's oldest observations still waiting beyond the newest few are shed
+    (robot.shedding), so a robot never has more than those in front of the workers.
+    """
     sound_db = message.sound_db
     if sound_db is None and message.pcm is not None:
         sound_db = pcm_level_db(message.pcm, settings.ROBOT_MIC_CALIBRATION_DB)
@@ -107,6 +112,7 @@ def store_observation(
                     f"{robot.serial}-{message.seq}.jpg", ContentFile(jpeg), save=False
                 )
             observation.save()
+            shed_backlog(robot.pk)
             enqueue(process_observation, observation.pk)
     except IntegrityError:
         if observation.frame:

@@ -230,6 +230,8 @@ class Observation(models.Model):
         PENDING = "pending", "waiting for cognition"
         DECIDED = "decided", "decided"
         REFUSED = "refused", "refused"
+        # Under load a newer frame of the same robot superseded it before it was read.
+        SHED = "shed", "shed under load"
 
     robot = models.ForeignKey(Robot, on_delete=models.PROTECT, related_name="observations")
     visit = models.ForeignKey(Visit, on_delete=models.PROTECT, related_name="observations")
@@ -249,11 +251,20 @@ class Observation(models.Model):
     frame = models.FileField(upload_to="frames/%Y/%m/%d/", blank=True)
     frame_kind = models.CharField(max_length=5, blank=True, help_text="face crop or whole frame")
     status = models.CharField(max_length=10, choices=Status.choices, default=Status.PENDING)
+    # Why it was refused or shed, in words.
     refusal = models.CharField(max_length=200, blank=True)
 
     class Meta:
         ordering = ["ts", "seq"]
-        indexes = [models.Index(fields=["visit", "ts"])]
+        indexes = [
+            models.Index(fields=["visit", "ts"]),
+            # Shedding looks up a robot's waiting frames at every frame: keep that lookup small.
+            models.Index(
+                fields=["robot", "ts"],
+                condition=models.Q(status="pending"),
+                name="observation_pending_by_robot",
+            ),
+        ]
         permissions = [("view_recording", "Can see and play the recorded frames of visits")]
         constraints = [
             models.UniqueConstraint(

@@ -1,0 +1,445 @@
+"""Fault drills on the real servers: workers die, the database drops its connections, robots
+vanish; nothing recorded is lost and nothing is decided, paged or escalated twice.
+
+They run in CI against PostgreSQL and Redis (RNA_REQUIRE_SERVICES=1). Workers run as real
+processes that the drills kill; every wait polls for a state with a generous deadline.
+"""
+
+import asyncio
+import datetime
+import json
+import os
+import shutil
+import signal
+import subprocess
+import threading
+import time
+from contextlib import suppress
+
+import pytest
+import redis
+import websockets
+from asgiref.sync import async_to_sync
+from channels.layers import get_channel_layer
+from django.db import connection, transaction
+from django.utils import timezone
+
+from dashboard.models import Alert
+from rna_site.celery import app as rna_app
+from rna_site.celery import create_app
+from robot import bench, commands
+from robot.events import ward_group
+from robot.models import AppraisalState, Decision, Observation, Robot, RobotCommand, RobotSession
+from robot.scenarios import SCENARIOS
+from robot.simulator import SimulatedRobot
+from tests.cognition import observe, stream
+from tests.workers import WORKER_DATABASE_CLIENT, database_url_for_workers, worker_process
+
+pytestmark = [pytest.mark.services, pytest.mark.django_db(transaction=True)]
+
+DEADLINE_S = 120
+
+
+@pytest.fixture(autouse=True)
+def postgresql():
+    if connection.vendor != "postgresql":
+        reason = "the drills need PostgreSQL (DATABASE_URL)"
+        if os.environ.get("RNA_REQUIRE_SERVICES") == "1":
+            pytest.fail(f"{reason}; RNA_REQUIRE_SERVICES=1")
+        pytest.skip(reason)
+
+
+@pytest.fixture
+def broker(redis_url, settings):
+    """The tests' Redis as broker: tasks the code sends reach the drills' worker processes."""
+    settings.TASKS_IN_PROCESS = False
+    app = create_app("rna-drills")
+    app.conf.update(broker_url=redis_url, result_backend=redis_url, task_always_eager=False)
+    app.set_current()
+    client = redis.Redis.from_url(redis_url)
+    yield app, client, redis_url
+    client.close()
+    app.close()
+    rna_app.set_current()
+
+
+def until(condition, what: str, timeout: float = DEADLINE_S):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = condition()
+        if value:
+            return value
+        time.sleep(0.2)
+    raise AssertionError(f"{what}: not within {timeout:g} s")
+
+
+def worker_ready(app, name: str) -> None:
+    def answers() -> bool:
+        # Its own connection, closed at once: a pooled one left listening hangs the processes
+        # that later tests fork (kombu closes pooled connections after a fork).
+        with app.connection_for_write() as connection:
+            replies = app.control.ping(timeout=1.0, connection=connection) or []
+        return any(node.startswith(f"{name}@") for reply in replies for node in reply)
+
+    until(answers, f"worker {name} answering")
+
+
+def broker_idle(client, queue: str) -> bool:
+    """No task waiting in the queue, and none taken but unacknowledged."""
+    return client.llen(queue) == 0 and client.hlen("unacked") == 0
+
+
+def waiting_on_a_lock() -> bool:
+    with connection.cursor() as cursor:
+        # Inside a transaction PostgreSQL shows the activity it saw first, unless told afresh.
+        cursor.execute("SELECT pg_stat_clear_snapshot()")
+        cursor.execute(
+            "SELECT count(*) FROM pg_stat_activity WHERE datname = current_database()"
+            " AND application_name = %s AND wait_event_type = 'Lock'",
+            [WORKER_DATABASE_CLIENT],
+        )
+        return cursor.fetchone()[0] > 0
+
+
+def end_the_workers_database_connections() -> int:
+    with connection.cursor() as cursor:
+        cursor.execute(
+            "SELECT count(pg_terminate_backend(pid)) FROM pg_stat_activity"
+            " WHERE datname = current_database() AND application_name = %s",
+            [WORKER_DATABASE_CLIENT],
+        )
+        return cursor.fetchone()[0]
+
+
+class _Rollback(Exception):
+    pass
+
+
+def the_frame_that_calls(visit, start: float):
+    """Decide distressed frames from ``start`` here up to the one that starts a call, which is
+    stored and left waiting for a worker; it is found by deciding ahead and rolling back."""
+    found = None
+    with suppress(_Rollback), transaction.atomic():
+        ahead = stream(visit, start, start + 15, face="distressed")
+        found = next(i for i, decision in enumerate(ahead) if decision.call_raised)
+        raise _Rollback
+    calling_at = start + found / 5
+    stream(visit, start, calling_at, face="distressed")
+    return observe(visit, calling_at, face="distressed")
+
+
+def kill(process) -> None:
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait(timeout=30)
+
+
+def decided_exactly_once(observation):
+    decision = Decision.objects.get(observation=observation)
+    assert Observation.objects.get(pk=observation.pk).status == "decided"
+    assert decision.call_raised
+    assert AppraisalState.objects.get(visit=observation.visit).last_ts == observation.ts
+    assert RobotCommand.objects.filter(decision=decision, name="speak").count() == 1
+    return decision
+
+
+def test_a_worker_killed_mid_decision_leaves_it_to_the_next_worker_exactly_once(
+    broker, visit, tmp_path
+):
+    app, client, url = broker
+    observation = the_frame_that_calls(visit, start=0.0)
+    log = tmp_path / "workers.log"
+    with transaction.atomic():
+        # The visit's appraisal is held, so the worker stops inside its decision.
+        AppraisalState.objects.select_for_update().get(visit=visit)
+        with worker_process(url, ["perception"], log, "doomed") as doomed:
+            worker_ready(app, "doomed")
+            app.send_task("robot.perception.process_observation", args=[observation.pk])
+            until(waiting_on_a_lock, "the worker inside the decision")
+            kill(doomed)
+    assert not Decision.objects.filter(observation=observation).exists()
+
+    with worker_process(url, ["perception"], log, "successor"):
+        until(
+            lambda: Decision.objects.filter(observation=observation).exists(),
+            "the decision, by the next worker",
+        )
+        until(lambda: broker_idle(client, "perception"), "every task done")
+    decided_exactly_once(observation)
+    alert = Alert.objects.get()
+    assert alert.calls == 1 and alert.decision.observation_id == observation.pk
+
+
+def test_the_database_dropping_a_decision_midway_keeps_none_of_it_and_the_retry_decides_once(
+    broker, visit, tmp_path
+):
+    app, client, url = broker
+    stream(visit, 0, 6, face="distressed")
+    stream(visit, 6, 26, face="calm")
+    open_alert = Alert.objects.get()
+    observation = the_frame_that_calls(visit, start=26.0)
+    log = tmp_path / "worker.log"
+    with worker_process(url, ["perception"], log, "steady"):
+        worker_ready(app, "steady")
+        with transaction.atomic():
+            # The patient's open alert is held: the worker waits with the decision, its
+            # commands and the appraisal written in its transaction, the call not yet folded in.
+            Alert.objects.select_for_update().get(pk=open_alert.pk)
+            app.send_task("robot.perception.process_observation", args=[observation.pk])
+            until(waiting_on_a_lock, "the worker midway through the decision")
+            assert end_the_workers_database_connections() >= 1
+        until(
+            lambda: Decision.objects.filter(observation=observation).exists(),
+            "the decision, on a retry",
+        )
+        until(lambda: broker_idle(client, "perception"), "every task done")
+    decided_exactly_once(observation)
+    open_alert.refresh_from_db()
+    assert open_alert.calls == 2
+    assert (
+        Decision.objects.filter(visit=visit).count()
+        == Observation.objects.filter(visit=visit).count()
+    )
+    said = log.read_text(errors="replace")
+    assert f"observation {observation.pk}: the database failed" in said
+    assert "the task is retried" in said
+
+
+async def _messages(layer, channel: str, quiet_s: float = 2.0) -> list[dict]:
+    """Every message that reached the channel, until none has come for ``quiet_s``."""
+    received = []
+    with suppress(TimeoutError):
+        while True:
+            received.append(await asyncio.wait_for(layer.receive(channel), timeout=quiet_s))
+    return received
+
+
+def test_an_escalation_held_by_a_killed_worker_fires_once_after_a_restart(
+    broker, redis_channel_layer, settings, visit, tmp_path
+):
+    app, client, url = broker
+    settings.ALERT_ESCALATE_AFTER_S = 10
+    layer = get_channel_layer()
+    channel = async_to_sync(layer.new_channel)()
+    async_to_sync(layer.group_add)(ward_group(visit.patient.ward_id), channel)
+    log = tmp_path / "workers.log"
+    env = {"RNA_ALERT_ESCALATE_AFTER_S": "10"}
+
+    with worker_process(url, ["default"], log, "doomed", **env) as doomed:
+        worker_ready(app, "doomed")
+        # The call opens the alert and, once committed, schedules its escalation in 10 s.
+        stream(visit, 0, 6, face="distressed")
+        alert = Alert.objects.get()
+        until(
+            lambda: client.llen("default") == 0 and client.hlen("unacked") >= 1,
+            "the worker holding the escalation",
+        )
+        kill(doomed)
+    assert Alert.objects.get().escalated_at is None
+
+    with worker_process(url, ["default"], log, "successor", **env):
+        until(
+            lambda: Alert.objects.filter(pk=alert.pk, escalated_at__isnull=False).exists(),
+            "the escalation, by the next worker",
+        )
+        until(lambda: broker_idle(client, "default"), "every task done")
+        # The periodic sweep, as beat runs it, finds nothing more to escalate.
+        sweep = app.send_task("dashboard.escalate_overdue_alerts")
+        assert sweep.get(timeout=DEADLINE_S) == 0
+    alert.refresh_from_db()
+    assert alert.raised_at + datetime.timedelta(seconds=10) <= alert.escalated_at <= timezone.now()
+    kinds = [m["payload"]["kind"] for m in async_to_sync(_messages)(layer, channel)]
+    assert kinds.count("alert.escalated") == 1
+    async_to_sync(layer.group_discard)(ward_group(visit.patient.ward_id), channel)
+
+
+@pytest.fixture
+def private_redis(tmp_path):
+    """A Redis server of the drill's own, which it may restart (never the shared one)."""
+    binary = shutil.which("redis-server")
+    if binary is None:
+        if os.environ.get("RNA_REQUIRE_SERVICES") == "1":
+            pytest.fail("redis-server is not installed; RNA_REQUIRE_SERVICES=1")
+        pytest.skip("redis-server is not installed")
+    port = bench.free_port()
+    command = [binary, "--port", str(port), "--bind", "127.0.0.1", "--save", "", "--appendonly"]
+    command += ["no", "--dir", str(tmp_path)]
+    log = open(tmp_path / "redis.log", "ab")  # noqa: SIM115 (closed below)
+
+    class Server:
+        url = f"redis://127.0.0.1:{port}/0"
+        process = None
+
+        def start(self):
+            self.process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT)
+            client = redis.Redis.from_url(self.url, socket_connect_timeout=1)
+            until(lambda: _answers(client), "the private Redis answering", timeout=30)
+            client.close()
+
+        def stop(self):
+            if self.process and self.process.poll() is None:
+                self.process.terminate()
+                self.process.wait(timeout=30)
+
+    server = Server()
+    server.start()
+    yield server
+    server.stop()
+    log.close()
+
+
+def _answers(client) -> bool:
+    try:
+        return client.ping()
+    except redis.RedisError:
+        return False
+
+
+def test_after_a_redis_restart_robots_and_dashboards_reconnect_and_nothing_recorded_is_lost(
+    private_redis, tmp_path
+):
+    stack = bench.start_stack(tmp_path, database_url_for_workers(), private_redis.url, 1)
+    try:
+        ward_id, fleet, cookie = bench.prepare_ward(1)
+        restarted = {}
+
+        def restart_redis_while_streaming():
+            time.sleep(10)
+            private_redis.stop()
+            private_redis.start()
+            restarted["at"] = time.time()
+
+        restarter = threading.Thread(target=restart_redis_while_streaming)
+        restarter.start()
+        # Distressed for 8 s (a call), happy for 12 s, distressed again (a call after the restart).
+        raw = bench.run_once(stack, ward_id, fleet, cookie, fps=5, seconds=28, drain_s=60)
+        restarter.join()
+    finally:
+        stack.stop()
+    report = bench.analyse(raw, fleet)
+    counts = report["counts"]
+    after = [(at, m["kind"]) for at, m in raw.ward_messages if at > restarted["at"]]
+
+    robot = raw.robots[0]
+    assert robot.tally.reconnects >= 1
+    assert RobotSession.objects.filter(robot_id=fleet[0].robot_id).count() == 1
+    assert raw.dashboard_errors, "the dashboard's socket was dropped and reopened"
+    assert "decision" in {kind for _, kind in after}
+    assert {"alert.updated", "alert.raised"} & {kind for _, kind in after}
+    assert any(at > restarted["at"] for at in robot.command_arrivals.values())
+    # Nothing recorded was lost: every observation was decided or, superseded, shed; every
+    # command reached the robot (those sent during the outage when it reconnected).
+    assert raw.drained and counts["still_waiting"] == 0
+    assert counts["observations_stored"] == counts["decided"] + counts["shed"]
+    assert counts["commands_not_delivered"] == 0
+    alert = Alert.objects.get()
+    assert alert.calls == counts["calls_raised"] >= 2
+
+
+class Link:
+    """The network between a robot and the server: it can freeze, and cut the server's side."""
+
+    def __init__(self, upstream_port: int):
+        self.upstream_port = upstream_port
+        self.flowing = asyncio.Event()
+        self.flowing.set()
+        self.server_sides: list[asyncio.StreamWriter] = []
+
+    async def start(self) -> int:
+        self.server = await asyncio.start_server(self._pipe, "127.0.0.1", 0)
+        return self.server.sockets[0].getsockname()[1]
+
+    async def _pipe(self, reader, writer):
+        upstream_reader, upstream = await asyncio.open_connection("127.0.0.1", self.upstream_port)
+        self.server_sides.append(upstream)
+        await asyncio.gather(
+            self._copy(reader, upstream),
+            self._copy(upstream_reader, writer),
+            return_exceptions=True,
+        )
+
+    async def _copy(self, source, destination):
+        while chunk := await source.read(65536):
+            await self.flowing.wait()
+            destination.write(chunk)
+            await destination.drain()
+
+    def freeze(self):
+        self.flowing.clear()
+
+    def cut_the_server_side(self):
+        for upstream in self.server_sides:
+            upstream.transport.abort()
+
+    def close(self):
+        self.flowing.set()
+        self.server.close()
+
+
+async def _until_async(condition, what: str, timeout: float = DEADLINE_S):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if condition():
+            return
+        await asyncio.sleep(0.05)
+    raise AssertionError(f"{what}: not within {timeout:g} s")
+
+
+def test_a_robot_whose_link_drops_stops_by_its_deadman_and_the_ward_shows_it_offline(
+    redis_channel_layer, tmp_path
+):
+    stack = bench.start_stack(tmp_path, database_url_for_workers(), redis_channel_layer, 1)
+    try:
+        ward_id, (robot, *_), cookie = bench.prepare_ward(1)
+        asyncio.run(_drive_then_drop(stack, ward_id, robot, cookie))
+    finally:
+        stack.stop()
+    session = RobotSession.objects.get(robot_id=robot.robot_id)
+    assert session.ended_at is not None
+
+
+async def _drive_then_drop(stack, ward_id, robot, cookie):
+    link = Link(stack.port)
+    port = await link.start()
+    simulated = SimulatedRobot(
+        f"ws://127.0.0.1:{port}/ws/robot/",
+        robot.serial,
+        robot.token,
+        robot.patient,
+        SCENARIOS["calm"],
+        say=lambda message: None,
+    )
+    ward = await websockets.connect(
+        f"ws://127.0.0.1:{stack.port}/ws/wards/{ward_id}/",
+        origin=stack.base_url,
+        additional_headers={"Cookie": cookie},
+    )
+    streaming = asyncio.ensure_future(simulated.run(0))
+    try:
+        await _until_async(lambda: simulated.session is not None, "the robot signed in")
+        the_robot = await asyncio.to_thread(Robot.objects.get, pk=robot.robot_id)
+        await asyncio.to_thread(
+            commands.issue, the_robot, "drive", {"throttle": 0.5, "turn": 0.0}, hold_s=5
+        )
+
+        def moving() -> bool:
+            simulated.base.tick(time.time())
+            return simulated.base.moving
+
+        await _until_async(moving, "the robot driving")
+        # The link freezes: no more drive commands reach the robot, whose socket stays open.
+        link.freeze()
+        await _until_async(lambda: not moving(), "the robot stopped by its deadman")
+        assert simulated.tally.reconnects == 0
+        assert simulated.base.drive_expires_at <= time.time()
+        # The server's side of the link goes too: the ward hears that the robot is offline.
+        link.cut_the_server_side()
+        while True:
+            message = json.loads(await asyncio.wait_for(ward.recv(), timeout=DEADLINE_S))
+            if message["kind"] == "robot.offline" and message["data"]["robot"] == robot.robot_id:
+                break
+    finally:
+        streaming.cancel()
+        with suppress(asyncio.CancelledError):
+            await streaming
+        await ward.close()
+        link.close()
