@@ -303,8 +303,8 @@ class Engine:
         s_lines.append(f"    return {mt}, {st}, ({', '.join(s_levels)},)")
         v_lines.insert(1, "    _zero = _np.zeros_like(x0)")
         v_lines.append(f"    return {st}, ({', '.join(v_levels)},)")
-        exec(compile("\n".join(s_lines), f"<fkbs {self.name} scalar>", "exec"), ns)
-        exec(compile("\n".join(v_lines), f"<fkbs {self.name} vector>", "exec"), vns)
+        exec(compile("\n".join(s_lines), f"<fkbs {self.name!r} scalar>", "exec"), ns)
+        exec(compile("\n".join(v_lines), f"<fkbs {self.name!r} vector>", "exec"), vns)
 
         self._term_list = term_list
         self._score = ns["_core"]

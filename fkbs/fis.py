@@ -10,6 +10,7 @@ both AND and OR cannot be written as `.fis` and raise `ExportError`.
 
 from __future__ import annotations
 
+import math
 import re
 
 from . import norms as _norms
@@ -56,6 +57,17 @@ _RULE = re.compile(r"^([-+\d.\s]+?)\s*,\s*([-+\d.\s]+?)\s*\(\s*([-+\d.eE]+)\s*\)
 def _unquote(v: str) -> str:
     v = v.strip()
     return v[1:-1] if len(v) >= 2 and v[0] == v[-1] == "'" else v
+
+
+def _count(raw: str, key: str, line: int, path) -> int:
+    """A whole, non-negative count such as NumInputs=2 or NumMFs=3."""
+    try:
+        value = float(raw)
+    except ValueError:
+        raise FileFormatError(f"{key} must be a number, got {raw!r}", line, path) from None
+    if not math.isfinite(value) or value < 0 or value != int(value):
+        raise FileFormatError(f"{key} must be a whole number of 0 or more, got {raw!r}", line, path)
+    return int(value)
 
 
 def _vector(v: str, line: int, path) -> list[float]:
@@ -121,10 +133,7 @@ def loads_fis(text: str, *, path: str | None = None, errors: list | None = None)
 
     def variables(prefix, count_key):
         count_raw, count_line = get(system, count_key, sys_line)
-        try:
-            count = int(float(count_raw))
-        except ValueError:
-            raise FileFormatError(f"{count_key} must be a number", count_line, path) from None
+        count = _count(count_raw, count_key, count_line, path)
         out = []
         for i in range(1, count + 1):
             sec = by_name.get(f"{prefix}{i}")
@@ -142,7 +151,7 @@ def loads_fis(text: str, *, path: str | None = None, errors: list | None = None)
                 )
             nmf_raw, nmf_line = get(keys, "NumMFs", line)
             terms = []
-            for j in range(1, int(float(nmf_raw)) + 1):
+            for j in range(1, _count(nmf_raw, "NumMFs", nmf_line, path) + 1):
                 mf_raw, mf_line = get(keys, f"MF{j}", nmf_line)
                 m = _MF.match(mf_raw)
                 if not m:
@@ -221,6 +230,8 @@ def _rule(line, n, inputs, outputs, path) -> Rule:
         cons = [float(x) for x in m.group(2).split()]
     except ValueError:
         raise FileFormatError(f"bad number in rule {line!r}", n, path) from None
+    if not all(math.isfinite(x) for x in ante + cons):
+        raise FileFormatError(f"bad number in rule {line!r}", n, path)
     if len(ante) != len(inputs) or len(cons) != len(outputs):
         raise FileFormatError(
             f"rule has {len(ante)} input and {len(cons)} output indices; expected {len(inputs)} "

@@ -153,3 +153,15 @@ def test_rules_that_fis_cannot_express_are_refused_on_export():
     )
     with pytest.raises(ExportError, match="mixes AND/OR"):
         dumps_fis(mixed)
+
+
+@pytest.mark.parametrize("count", ["inf", "nan", "-1", "2.5", ":3"])
+def test_a_count_that_is_not_a_whole_number_is_a_format_error_at_its_line(count):
+    text = (ROOT / "rules/tipper.fis").read_text().replace("NumMFs=3", f"NumMFs={count}", 1)
+    with pytest.raises(FileFormatError, match="NumMFs must be"):
+        loads_fis(text)
+
+
+def test_a_name_with_a_control_character_still_loads():
+    text = (ROOT / "rules/tipper.fis").read_text().replace("Name='tipper'", "Name='tip\x00per'", 1)
+    assert loads_fis(text).name == "tip\x00per"
