@@ -46,6 +46,8 @@ _SHAPE_KNOWLEDGE = [
     "robot.add_knowledgefact",
     "robot.change_knowledgefact",
     "robot.delete_knowledgefact",
+    "robot.view_perceptionmodel",
+    "robot.activate_perceptionmodel",
     "dashboard.view_auditentry",
 ]
 _RUN_THE_SYSTEM = [

@@ -2,6 +2,7 @@ from django.urls import include, path
 from django.views.generic import RedirectView
 
 from dashboard import views
+from dashboard.model_views import model_activate, model_detail, model_list
 
 urlpatterns = [
     path("", RedirectView.as_view(pattern_name="dashboard-wards"), name="dashboard-home"),
@@ -39,4 +40,7 @@ urlpatterns = [
         name="dashboard-robot-token-revoke",
     ),
     path("workbench/", include("dashboard.workbench.urls")),
+    path("models/", model_list, name="dashboard-models"),
+    path("models/<int:pk>/", model_detail, name="dashboard-model"),
+    path("models/<int:pk>/activate/", model_activate, name="dashboard-model-activate"),
 ]

@@ -483,6 +483,7 @@ class PerceptionModel(models.Model):
 
     class Meta:
         ordering = ["modality", "-version"]
+        permissions = [("activate_perceptionmodel", "Can activate a perception model version")]
         constraints = [
             models.UniqueConstraint(
                 fields=["modality", "version"], name="one_perception_model_per_version"

@@ -133,7 +133,7 @@ def _decide(observation: Observation, state: AppraisalState, perceived=None) -> 
     facts = facts_for(patient.ward_id)
     if perceived is not None:
         perceived.apply(observation)
-        observation.save(update_fields=["emotions", "environment", "head_pitch"])
+        observation.save(update_fields=["emotions", "environment", "head_pitch", "user_action"])
     try:
         fused = fuse(choose_estimates(observation.emotions))
     except PerceptionError as error:
@@ -176,7 +176,7 @@ def _decide(observation: Observation, state: AppraisalState, perceived=None) -> 
         robot=observation.robot,
         ts=observation.ts,
         inputs={**inputs, "defaulted": sorted(result.defaulted)},
-        perception={**fused.as_dict(), **({"frame": perceived.frame} if perceived else {})},
+        perception={**fused.as_dict(), **(perceived.record() if perceived else {})},
         memberships=result.memberships,
         rule_strengths=[
             {"rule": number, "text": text, "strength": strength}

@@ -1,4 +1,4 @@
-"""How far the patient's head is bowed: pitch in degrees from 68 face landmarks.
+"""How far the patient's head is bowed and turned: pitch and yaw in degrees from 68 landmarks.
 
 Six landmarks (nose tip, chin, the outer eye corners, the mouth corners) are matched to a
 generic 3D face with ``cv2.solvePnP`` through a pinhole camera of the robot's field of view.
@@ -33,8 +33,13 @@ def camera(width: int, height: int, fov_deg: float) -> np.ndarray:
     return np.array([[focal, 0, width / 2], [0, focal, height / 2], [0, 0, 1]], dtype=np.float64)
 
 
-def pitch_from_points(points: np.ndarray, width: int, height: int, fov_deg: float) -> float | None:
-    """Degrees the head is bowed (downwards positive) from its 68 landmarks; None if unsolved."""
+def pose_from_points(
+    points: np.ndarray, width: int, height: int, fov_deg: float
+) -> tuple[float, float] | None:
+    """(pitch, yaw) in degrees from the 68 landmarks; None if unsolved.
+
+    Pitch: bowed downwards is positive. Yaw: turned towards the image's right is positive.
+    """
     solved, rotation, _ = cv2.solvePnP(
         GENERIC_FACE, points[LANDMARKS], camera(width, height, fov_deg), None
     )
@@ -43,11 +48,19 @@ def pitch_from_points(points: np.ndarray, width: int, height: int, fov_deg: floa
     matrix, _ = cv2.Rodrigues(rotation)
     # Rotation about the camera's horizontal axis; with y down, a raised chin is positive.
     raised = math.degrees(math.atan2(matrix[2, 1], matrix[2, 2]))
-    return round(-raised, 2)
+    # Rotation about the vertical axis, read after the pitch has been taken out.
+    turned = math.degrees(math.atan2(-matrix[2, 0], math.hypot(matrix[2, 1], matrix[2, 2])))
+    return round(-raised, 2), round(-turned, 2)
+
+
+def head_pose(image_bgr: np.ndarray, box, fov_deg: float = 60.0) -> tuple[float, float] | None:
+    """(pitch, yaw) of the face in ``box`` (from the detector) in a frame of that field of view."""
+    detection = landmarks.shape(landmarks.rgb(image_bgr), box, landmarks.sixty_eight_points())
+    height, width = image_bgr.shape[:2]
+    return pose_from_points(landmarks.points(detection), width, height, fov_deg)
 
 
 def head_pitch(image_bgr: np.ndarray, box, fov_deg: float = 60.0) -> float | None:
     """The pitch of the face in ``box`` (from the detector) in a frame of that field of view."""
-    detection = landmarks.shape(landmarks.rgb(image_bgr), box, landmarks.sixty_eight_points())
-    height, width = image_bgr.shape[:2]
-    return pitch_from_points(landmarks.points(detection), width, height, fov_deg)
+    pose = head_pose(image_bgr, box, fov_deg)
+    return pose[0] if pose else None

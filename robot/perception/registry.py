@@ -3,7 +3,7 @@
 Like the rule base, each process loads a modality's active model once and checks, with one
 indexed query per observation, whether another has been activated since, so workers follow
 an activation without a restart. With none active, faces are read by the shipped mini-Xception
-and speech contributes nothing.
+and speech and gestures contribute nothing.
 """
 
 import io
@@ -16,7 +16,7 @@ from django.db import transaction
 from django.db.models import Max
 
 from robot.models import PerceptionModel
-from robot.perception import expression, voice
+from robot.perception import expression, gesture, voice
 
 FORMAT = 1
 
@@ -83,12 +83,13 @@ def activate_model(model: PerceptionModel) -> None:
 
 
 def deactivate(modality: str) -> None:
-    """Go back to the shipped model (faces) or to none (speech)."""
+    """Go back to the shipped model (faces) or to none (speech, gestures)."""
     PerceptionModel.objects.filter(modality=modality, is_active=True).update(is_active=False)
 
 
 def load(model: PerceptionModel):
-    """The usable model of a stored version: an ``ExpressionModel`` or a ``SpeechModel``."""
+    """The usable model of a stored version: an ``ExpressionModel``, ``SpeechModel`` or
+    ``GestureModel``."""
     with model.file.open("rb") as stored:
         contents = read_model_file(stored.read())
     metadata = {**model.metadata, "version": model.version}
@@ -101,6 +102,8 @@ def load(model: PerceptionModel):
         )
     if model.modality == PerceptionModel.Modality.SPEECH:
         return voice.SpeechModel.from_file(contents, name)
+    if model.modality == PerceptionModel.Modality.GESTURE:
+        return gesture.GestureModel.from_file(contents, name)
     raise ValueError(f"no loader for {model.modality} models")
 
 
@@ -109,6 +112,7 @@ _loaded: dict[str, tuple[int, object]] = {}
 SHIPPED: dict[str, Callable[[], object]] = {
     PerceptionModel.Modality.FACE: expression.default_model,
     PerceptionModel.Modality.SPEECH: voice.SpeechModel.untrained,
+    PerceptionModel.Modality.GESTURE: gesture.GestureModel.untrained,
 }
 
 
@@ -145,3 +149,7 @@ def active_expression_model() -> expression.ExpressionModel:
 
 def active_speech_model() -> "voice.SpeechModel":
     return active(PerceptionModel.Modality.SPEECH)
+
+
+def active_gesture_model() -> "gesture.GestureModel":
+    return active(PerceptionModel.Modality.GESTURE)

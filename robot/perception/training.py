@@ -19,7 +19,7 @@ import torch
 from torch import nn
 from tqdm import tqdm
 
-from robot.perception import expression, voice
+from robot.perception import expression, gesture, voice
 from robot.perception.expression import RESEARCH_CLASSES, SHORT_NAMES, emotion_name
 from robot.perception.faces import crop, largest_face
 from robot.perception.registry import dump_network, register
@@ -360,6 +360,66 @@ def evaluate_expression(model, examples: list[tuple[Path, str]], data_classes) -
     return Evaluation.of(truth, predicted, columns)
 
 
+# ------------------------------------------------------------------ features (speech, gesture)
+
+
+def _fit_features(
+    model_class,
+    features: np.ndarray,
+    labels: list[str],
+    classes: tuple[str, ...],
+    epochs: int,
+    learning_rate: float,
+    weight_decay: float,
+    seed: int,
+    device: str | None,
+    progress: bool,
+):
+    """A ``FeatureModel`` of that class trained on the rows of ``features``; its losses."""
+    torch.manual_seed(seed)
+    mean = features.mean(axis=0)
+    spread = features.std(axis=0)
+    scale = np.where(spread > 1e-6, spread, 1.0)
+    network = model_class.network_for(len(classes))
+    model = model_class(network, classes, mean, scale)
+    inputs = model.standardise(features)
+    targets = torch.tensor([classes.index(label) for label in labels])
+    losses = _fit(
+        network,
+        lambda epoch: [(inputs, targets)],
+        epochs,
+        learning_rate,
+        weight_decay,
+        pick_device(device),
+        progress,
+    )
+    return model, losses
+
+
+def _feature_model_file(model, architecture: str) -> bytes:
+    return dump_network(
+        model.network,
+        architecture,
+        model.classes,
+        feature_mean=torch.from_numpy(model.mean.astype(np.float32)),
+        feature_scale=torch.from_numpy(model.scale.astype(np.float32)),
+    )
+
+
+def _metadata(data, examples, train, test, settings: dict, losses, evaluation) -> dict:
+    return {
+        "training_data": {
+            "folder": str(data),
+            "examples": dict(Counter(label for _, label in examples)),
+            "train": len(train),
+            "held_out": len(test),
+        },
+        "settings": settings,
+        "losses": losses,
+        "metrics": evaluation.as_dict() if evaluation else {},
+    }
+
+
 # ------------------------------------------------------------------ speech
 
 
@@ -383,48 +443,28 @@ def train_speech(
 ) -> Trained:
     examples, classes = labelled_files(data, AUDIO_SUFFIXES)
     train, test = split(examples, held_out, seed)
-    torch.manual_seed(seed)
-    features = speech_features(train)
-    mean = features.mean(axis=0)
-    scale = np.where(features.std(axis=0) > 1e-6, features.std(axis=0), 1.0)
-    network = voice.SpeechEmotionNet(len(classes))
-    model = voice.SpeechModel(network, classes, mean, scale)
-    inputs = model.standardise(features)
-    targets = torch.tensor([classes.index(label) for _, label in train])
-    losses = _fit(
-        network,
-        lambda epoch: [(inputs, targets)],
+    model, losses = _fit_features(
+        voice.SpeechModel,
+        speech_features(train),
+        [label for _, label in train],
+        classes,
         epochs,
         learning_rate,
         weight_decay,
-        pick_device(device),
+        seed,
+        device,
         progress,
     )
     evaluation = evaluate_speech(model, test, classes) if test else None
-    metadata = {
-        "training_data": {
-            "folder": str(data),
-            "examples": dict(Counter(label for _, label in examples)),
-            "train": len(train),
-            "held_out": len(test),
-        },
-        "settings": {
-            "features": list(voice.FEATURES),
-            "epochs": epochs,
-            "learning_rate": learning_rate,
-            "weight_decay": weight_decay,
-            "seed": seed,
-        },
-        "losses": losses,
-        "metrics": evaluation.as_dict() if evaluation else {},
+    settings = {
+        "features": list(voice.FEATURES),
+        "epochs": epochs,
+        "learning_rate": learning_rate,
+        "weight_decay": weight_decay,
+        "seed": seed,
     }
-    contents = dump_network(
-        network,
-        "prosody_mlp",
-        classes,
-        feature_mean=torch.from_numpy(mean.astype(np.float32)),
-        feature_scale=torch.from_numpy(scale.astype(np.float32)),
-    )
+    metadata = _metadata(data, examples, train, test, settings, losses, evaluation)
+    contents = _feature_model_file(model, "prosody_mlp")
     return Trained(contents, "prosody_mlp", classes, metadata, losses, evaluation)
 
 
@@ -435,8 +475,112 @@ def evaluate_speech(model, examples: list[tuple[Path, str]], data_classes) -> Ev
     return Evaluation.of(truth, [best_of(r, columns) for r in readings], columns)
 
 
+# ------------------------------------------------------------------ gesture
+
+
+def _read_track(rows, where: str) -> np.ndarray:
+    try:
+        track = np.array([(float(r["t"]), float(r["pitch"]), float(r["yaw"])) for r in rows])
+    except (KeyError, TypeError, ValueError) as error:
+        raise ValueError(f"{where}: every row needs numbers t, pitch and yaw ({error})") from None
+    return track[np.argsort(track[:, 0], kind="stable")]
+
+
+def gesture_sequences(data: Path) -> tuple[list[tuple[np.ndarray, str]], tuple]:
+    """Recorded head tracks as (rows of t, pitch, yaw; emotion), and their emotions in order.
+
+    ``data`` is one CSV of frames (columns sequence, t, pitch, yaw, emotion; a sequence's
+    frames share its id and emotion), or a folder per emotion of CSVs (t, pitch, yaw), each
+    file one sequence. t is in seconds; pitch and yaw in degrees, as the server reads them.
+    """
+    data = Path(data)
+    sequences = []
+    if data.is_file():
+        with data.open(newline="") as opened:
+            grouped: dict[str, list[dict]] = {}
+            for row in csv.DictReader(opened):
+                grouped.setdefault(row.get("sequence") or "", []).append(row)
+        for name, rows in grouped.items():
+            where = f"{data}, sequence {name!r}"
+            labels = {row.get("emotion") or "" for row in rows}
+            if len(labels) != 1:
+                raise ValueError(f"{where}: one emotion per sequence, not {sorted(labels)}")
+            sequences.append((_read_track(rows, where), emotion_name(labels.pop())))
+        classes = tuple(e for e in TABLE_ORDER if any(label == e for _, label in sequences))
+        if len(classes) < 2:
+            raise ValueError(f"{data} needs sequences of two emotions or more")
+    else:
+        files, classes = labelled_files(data, {".csv"})
+        for path, label in files:
+            with path.open(newline="") as opened:
+                sequences.append((_read_track(list(csv.DictReader(opened)), str(path)), label))
+    return sequences, classes
+
+
+def gesture_features(sequences: list[tuple[np.ndarray, str]]) -> tuple[np.ndarray, list[str]]:
+    """The features of every window of the sequences, and each window's emotion."""
+    rows, labels = [], []
+    for track, label in sequences:
+        for features in gesture.windows(track[:, 0], track[:, 1], track[:, 2]):
+            rows.append(features)
+            labels.append(label)
+    if not rows:
+        raise ValueError(
+            f"no sequence has {gesture.MIN_FRAMES} frames within {gesture.WINDOW_S:g} seconds"
+        )
+    return np.stack(rows), labels
+
+
+def train_gesture(
+    data: Path,
+    epochs: int = 200,
+    learning_rate: float = 1e-2,
+    weight_decay: float = 1e-4,
+    held_out: float = 0.2,
+    seed: int = 0,
+    device: str | None = None,
+    progress: bool = False,
+) -> Trained:
+    sequences, classes = gesture_sequences(data)
+    # Whole sequences are held out, so no window of a scored sequence was trained on.
+    train, test = split(sequences, held_out, seed)
+    features, labels = gesture_features(train)
+    model, losses = _fit_features(
+        gesture.GestureModel,
+        features,
+        labels,
+        classes,
+        epochs,
+        learning_rate,
+        weight_decay,
+        seed,
+        device,
+        progress,
+    )
+    evaluation = evaluate_gesture(model, test, classes) if test else None
+    settings = {
+        "features": list(gesture.FEATURES),
+        "window_s": gesture.WINDOW_S,
+        "windows": len(labels),
+        "epochs": epochs,
+        "learning_rate": learning_rate,
+        "weight_decay": weight_decay,
+        "seed": seed,
+    }
+    metadata = _metadata(data, sequences, train, test, settings, losses, evaluation)
+    contents = _feature_model_file(model, "movement_mlp")
+    return Trained(contents, "movement_mlp", classes, metadata, losses, evaluation)
+
+
+def evaluate_gesture(model, sequences: list[tuple[np.ndarray, str]], data_classes) -> Evaluation:
+    columns = table_classes(data_classes)
+    features, truth = gesture_features(sequences)
+    readings = model.probabilities(features)
+    return Evaluation.of(truth, [best_of(r, columns) for r in readings], columns)
+
+
 def evaluate_folder(modality: str, model, data: Path) -> Evaluation:
-    """Score a model on every example of a folder (one folder per emotion)."""
+    """Score a model on every example of ``data`` (one folder per emotion, or a gesture CSV)."""
     if modality == "face":
         examples, classes = labelled_files(data, IMAGE_SUFFIXES)
         return evaluate_expression(model, examples, classes)
@@ -445,4 +589,9 @@ def evaluate_folder(modality: str, model, data: Path) -> Evaluation:
             raise ValueError("no speech model is trained yet: train one with train_speech")
         examples, classes = labelled_files(data, AUDIO_SUFFIXES)
         return evaluate_speech(model, examples, classes)
-    raise ValueError(f"unknown modality {modality!r}; known: face, speech")
+    if modality == "gesture":
+        if not model.trained:
+            raise ValueError("no gesture model is trained yet: train one with train_gesture")
+        sequences, classes = gesture_sequences(data)
+        return evaluate_gesture(model, sequences, classes)
+    raise ValueError(f"unknown modality {modality!r}; known: face, speech, gesture")

@@ -1,4 +1,4 @@
-"""What one frame shows: the patient's face, its expression and pitch, and the room's light."""
+"""What one frame shows: the patient's face, its expression and pose, and the room's light."""
 
 import time
 from dataclasses import dataclass, field
@@ -7,7 +7,7 @@ import numpy as np
 
 from robot.perception.expression import ExpressionModel
 from robot.perception.faces import crop, faces_in, gray, read_jpeg
-from robot.perception.head import head_pitch
+from robot.perception.head import head_pose
 
 # The expression network reads 64-pixel crops; a smaller face is upscaled and read less surely.
 SURE_FACE_PX = 64
@@ -23,6 +23,7 @@ class FaceReading:
     confidence: float = 0.0
     faces: int = 0
     head_pitch: float | None = None
+    head_yaw: float | None = None
     light: float | None = None
     timings_ms: dict[str, float] = field(default_factory=dict)
 
@@ -81,8 +82,8 @@ def read_face(
     box = faces[0]
     probabilities = model.probabilities([crop(image, box)])[0]
     watch.lap("expression")
-    # A crop's own geometry is not the camera's: the pitch is read from whole frames only.
-    pitch = None if face_crop else head_pitch(image, box, fov_deg)
+    # A crop's own geometry is not the camera's: the pose is read from whole frames only.
+    pose = None if face_crop else head_pose(image, box, fov_deg)
     watch.lap("head_pitch")
     return FaceReading(
         "face",
@@ -90,7 +91,8 @@ def read_face(
         probabilities=probabilities,
         confidence=round(min(1.0, box[2] / SURE_FACE_PX), 3),
         faces=len(faces),
-        head_pitch=pitch,
+        head_pitch=pose[0] if pose else None,
+        head_yaw=pose[1] if pose else None,
         light=light,
         timings_ms=watch.timings_ms,
     )

@@ -11,14 +11,11 @@ import base64
 import binascii
 import math
 import wave
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import torch
-from torch import nn
 
-from robot.cognition.fusion import EMOTIONS
+from robot.perception.classifier import FeatureModel
 from robot.protocol import Pcm, ProtocolError
 
 MAX_DB = 140.0
@@ -149,68 +146,11 @@ def prosody(samples: np.ndarray, rate: int) -> np.ndarray:
     )
 
 
-class SpeechEmotionNet(nn.Module):
-    """A small network from standardised prosodic features to emotion logits."""
+class SpeechModel(FeatureModel):
+    """The speech-emotion classifier over prosody; untrained, it says nothing."""
 
-    def __init__(self, classes: int, features: int = len(FEATURES), hidden: int = 16):
-        super().__init__()
-        self.layers = nn.Sequential(
-            nn.Linear(features, hidden), nn.ReLU(), nn.Dropout(0.1), nn.Linear(hidden, classes)
-        )
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.layers(x)
-
-
-@dataclass
-class SpeechModel:
-    """The speech-emotion classifier with its feature scaling; untrained, it says nothing."""
-
-    network: SpeechEmotionNet | None
-    classes: tuple[str, ...]
-    mean: np.ndarray
-    scale: np.ndarray
-    version: str = "untrained"
-
-    @classmethod
-    def untrained(cls) -> "SpeechModel":
-        return cls(None, EMOTIONS, np.zeros(len(FEATURES)), np.ones(len(FEATURES)))
-
-    @classmethod
-    def from_file(cls, contents: dict, version: str) -> "SpeechModel":
-        classes = tuple(contents["classes"])
-        network = SpeechEmotionNet(len(classes))
-        network.load_state_dict(contents["state_dict"])
-        network.eval()
-        mean, scale = contents["feature_mean"].numpy(), contents["feature_scale"].numpy()
-        return cls(network, classes, mean, scale, version)
-
-    @property
-    def trained(self) -> bool:
-        return self.network is not None
-
-    def standardise(self, features: np.ndarray) -> torch.Tensor:
-        return torch.from_numpy(((features - self.mean) / self.scale).astype(np.float32))
-
-    @torch.inference_mode()
-    def probabilities(self, features: np.ndarray) -> list[dict[str, float]]:
-        """Each row of features' distribution over RNA's emotions."""
-        if not self.trained:
-            return [dict.fromkeys(EMOTIONS, 1.0 / len(EMOTIONS)) for _ in np.atleast_2d(features)]
-        output = torch.softmax(self.network(self.standardise(np.atleast_2d(features))), dim=1)
-        readings = []
-        for row in output.numpy():
-            reading = dict.fromkeys(EMOTIONS, 0.0)
-            reading.update({name: float(p) for name, p in zip(self.classes, row, strict=True)})
-            readings.append(reading)
-        return readings
+    FEATURES = FEATURES
 
     def estimate(self, samples: np.ndarray, rate: int) -> dict:
         """The speech modality's estimate for the fusion: confidence 0 until trained."""
-        features = prosody(samples, rate)
-        return {
-            "probabilities": self.probabilities(features)[0],
-            "confidence": 0.9 if self.trained else 0.0,
-            "source": "server",
-            "model": self.version,
-        }
+        return self.estimate_of(prosody(samples, rate))

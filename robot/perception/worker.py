@@ -8,15 +8,23 @@ readings (sound, head, a robot's own estimate) still decide, and the decision sa
 
 Who the face is costs more than the rest of a frame together, so it is asked only when a new
 face appears: when the visit's previous frame showed none, or a face elsewhere.
+
+Every observation, with a frame or without, also gets the environment model's facts (light,
+the room's noise, the time of day at the hospital) and the patient's action, read over the
+visit's recent observations; what the robot sent itself wins over both.
 """
 
+import datetime
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+
+from django.conf import settings
 
 from robot.models import Decision, FaceEnrolment, Observation
+from robot.perception import activity, environment, gesture
 from robot.perception.faces import FrameError
 from robot.perception.identity import embedding, recognise
-from robot.perception.registry import active_expression_model
+from robot.perception.registry import active_expression_model, active_gesture_model
 from robot.perception.vision import Stopwatch, decode, read_face
 
 logger = logging.getLogger(__name__)
@@ -24,49 +32,75 @@ logger = logging.getLogger(__name__)
 OTHER_READINGS_USED = "the observation's other readings were used"
 # Boxes of one face in consecutive frames overlap at least this much (intersection over union).
 SAME_FACE_IOU = 0.3
+# Decisions of the visit read back for the face's and the head's movement (3 s at 5 fps).
+RECENT_FRAMES = 15
 
 
 @dataclass(frozen=True)
 class Perceived:
     """What the server perceived in one observation, ready to be applied to it."""
 
-    frame: dict
+    frame: dict | None = None
     face: dict | None = None
     head_pitch: float | None = None
     environment: dict = field(default_factory=dict)
+    activity: dict = field(default_factory=dict)
+    gesture: dict | None = None
+    gesture_features: dict = field(default_factory=dict)
     timings_ms: dict = field(default_factory=dict)
+
+    @property
+    def user_action(self) -> str:
+        return self.activity.get("action", "")
+
+    def record(self) -> dict:
+        """What the decision keeps of it: the frame's reading, how the action was read and
+        the head's movement."""
+        kept = {"frame": self.frame, "activity": self.activity, "gesture": self.gesture_features}
+        return {name: value for name, value in kept.items() if value}
 
     def apply(self, observation: Observation) -> None:
         """Put the server's readings into the observation beside the robot's own."""
-        if self.face is not None:
-            emotions = dict(observation.emotions)
-            theirs = emotions.get("face")
-            theirs = theirs if isinstance(theirs, list) else [theirs] if theirs else []
-            theirs = [
-                e for e in theirs if not (isinstance(e, dict) and e.get("source") == "server")
-            ]
-            emotions["face"] = [self.face, *theirs]
-            observation.emotions = emotions
+        emotions = dict(observation.emotions)
+        for modality, estimate in (("face", self.face), ("gesture", self.gesture)):
+            if estimate is not None:
+                theirs = emotions.get(modality)
+                theirs = theirs if isinstance(theirs, list) else [theirs] if theirs else []
+                theirs = [
+                    e for e in theirs if not (isinstance(e, dict) and e.get("source") == "server")
+                ]
+                emotions[modality] = [estimate, *theirs]
+        observation.emotions = emotions
         # What the robot measured itself wins over what the server estimates from pixels.
         if observation.head_pitch is None:
             observation.head_pitch = self.head_pitch
         observation.environment = {**self.environment, **observation.environment}
+        if not observation.user_action:
+            observation.user_action = self.user_action
 
 
 def perceive(observation_id: int) -> Perceived | None:
-    """Read the frame of a pending observation; None when it has none (or is not pending)."""
+    """What the server perceives in a pending observation; None when it is not pending."""
     observation = (
         Observation.objects.select_related("session", "visit__patient")
         .filter(pk=observation_id, status=Observation.Status.PENDING)
         .first()
     )
-    if observation is None or not observation.frame:
+    if observation is None:
         return None
+    recent = _recent_frames(observation)
+    seen = _read_stored_frame(observation, recent[-1][1] if recent else None)
+    return in_context(seen, observation, recent, _recent_levels(observation))
+
+
+def _read_stored_frame(observation: Observation, previous: dict | None) -> Perceived:
+    if not observation.frame:
+        return Perceived()
     try:
         with observation.frame.open("rb") as stored:
             jpeg = stored.read()
     except OSError as error:
-        logger.warning("observation %s: frame unreadable: %s", observation_id, error)
+        logger.warning("observation %s: frame unreadable: %s", observation.pk, error)
         message = f"the stored frame cannot be read ({error}); {OTHER_READINGS_USED}"
         return Perceived({"status": "unreadable", "message": message})
     capabilities = observation.session.capabilities if observation.session else {}
@@ -74,9 +108,58 @@ def perceive(observation_id: int) -> Perceived | None:
         jpeg,
         face_crop=observation.frame_kind == "face",
         fov_deg=capabilities.get("camera_fov_deg", 60.0),
-        previous=_previous_frame(observation),
+        previous=previous,
         ward_id=observation.visit.patient.ward_id,
     )
+
+
+def in_context(
+    seen: Perceived, observation: Observation, recent: list, levels: list[float]
+) -> Perceived:
+    """``seen`` with the environment's facts, the patient's action and the head's gesture.
+
+    ``recent`` holds the visit's earlier frames as (ts, frame reading), oldest first, and
+    ``levels`` its recent sound levels, this observation's included.
+    """
+    noise = environment.room_noise(levels)
+    facts = environment.environment_facts(
+        observation.ts, settings.TIME_ZONE, seen.environment.get("light"), noise
+    )
+    is_speaking = activity.speaking(observation.sound_db, noise)
+    motion = activity.face_motion(_face_track(observation.ts, seen.frame, recent))
+    action, basis = activity.user_action(observation.user_action, is_speaking, motion)
+    read = {"action": action, "from": basis} if action else {}
+    if is_speaking is not None:
+        read["speaking"] = is_speaking
+    if motion is not None:
+        read.update(motion.as_dict())
+    frames = [(ts.timestamp(), frame) for ts, frame in recent]
+    frames.append((observation.ts.timestamp(), seen.frame))
+    features = gesture.movement(*gesture.track_of(frames))
+    if features is None:
+        return replace(seen, environment={**seen.environment, **facts}, activity=read)
+    model = active_gesture_model()
+    return replace(
+        seen,
+        environment={**seen.environment, **facts},
+        activity=read,
+        # An untrained model's estimate (confidence 0) would only hide the robot's own.
+        gesture=model.estimate_of(features) if model.trained else None,
+        gesture_features=gesture.describe(features),
+    )
+
+
+def _face_track(ts: datetime.datetime, frame: dict | None, recent: list) -> list:
+    """The current face and the same face in the frames before it, as (seconds, box)."""
+    if not frame or frame.get("status") != "face":
+        return []
+    track, box = [(ts.timestamp(), frame["box"])], frame["box"]
+    for earlier_ts, earlier in reversed(recent):
+        if not _same_face(earlier, box):
+            break
+        box = earlier["box"]
+        track.append((earlier_ts.timestamp(), box))
+    return track[::-1]
 
 
 def perceive_frame(
@@ -101,6 +184,7 @@ def perceive_frame(
         frame["box"] = list(reading.box)
         if reading.head_pitch is not None:
             frame["head_pitch"] = reading.head_pitch
+            frame["head_yaw"] = reading.head_yaw
         if _same_face(previous, reading.box) and "identity" in previous:
             frame["identity"] = previous["identity"]
         elif FaceEnrolment.objects.exists():
@@ -115,14 +199,26 @@ def perceive_frame(
     )
 
 
-def _previous_frame(observation: Observation) -> dict | None:
-    perception = (
+def _recent_frames(observation: Observation) -> list[tuple[datetime.datetime, dict | None]]:
+    """The frames read for the visit's last decisions, as (ts, reading), oldest first."""
+    rows = (
         Decision.objects.filter(visit_id=observation.visit_id, ts__lt=observation.ts)
         .order_by("-ts")
-        .values_list("perception", flat=True)
-        .first()
+        .values_list("ts", "perception__frame")[:RECENT_FRAMES]
     )
-    return (perception or {}).get("frame")
+    return list(rows)[::-1]
+
+
+def _recent_levels(observation: Observation) -> list[float]:
+    since = observation.ts - datetime.timedelta(seconds=environment.NOISE_WINDOW_S)
+    return list(
+        Observation.objects.filter(
+            visit_id=observation.visit_id,
+            ts__gt=since,
+            ts__lte=observation.ts,
+            sound_db__isnull=False,
+        ).values_list("sound_db", flat=True)
+    )
 
 
 def _same_face(previous: dict | None, box) -> bool:

@@ -10,14 +10,19 @@ from robot.perception.training import evaluate_folder
 
 class Command(BaseCommand):
     help = (
-        "Score a perception model on DIR (one folder per emotion): the confusion matrix in percent "
+        "Score a perception model on DATA (a folder per emotion): the confusion matrix in percent "
         "(rows: true class; columns: predicted, Ang Hap Sad Surp Disg Fear), per-class and overall "
         "accuracy and macro-F1, saved as CSV and kept in the model's metadata."
     )
 
     def add_arguments(self, parser):
-        parser.add_argument("--modality", choices=["face", "speech"], required=True)
-        parser.add_argument("--data", required=True, type=Path, help="one folder per emotion")
+        parser.add_argument("--modality", choices=["face", "speech", "gesture"], required=True)
+        parser.add_argument(
+            "--data",
+            required=True,
+            type=Path,
+            help="one folder per emotion (gestures: also a CSV of frames, as train_gesture reads)",
+        )
         parser.add_argument(
             "--model-version",
             type=int,
