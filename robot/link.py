@@ -10,7 +10,7 @@ from django.utils import timezone
 
 from robot import commands
 from robot.models import Observation, Patient, Robot, RobotCommand, RobotSession, Visit
-from robot.perception.voice import pcm_level_db
+from robot.perception.voice import SPEECH_FEATURES, level_db, pcm_samples, speech_features
 from robot.protocol import ObservationMessage, ProtocolError
 from robot.queue import enqueue
 from robot.shedding import shed_backlog
@@ -85,8 +85,14 @@ def store_observation(
     (robot.shedding), so a robot never has more than those in front of the workers.
     """
     sound_db = message.sound_db
-    if sound_db is None and message.pcm is not None:
-        sound_db = pcm_level_db(message.pcm, settings.ROBOT_MIC_CALIBRATION_DB)
+    environment = dict(message.environment)
+    if message.pcm is not None:
+        samples = pcm_samples(message.pcm)
+        if sound_db is None:
+            sound_db = level_db(samples, settings.ROBOT_MIC_CALIBRATION_DB)
+        features = speech_features(samples, message.pcm.rate)
+        if features is not None:
+            environment[SPEECH_FEATURES] = features
     emotions = {
         modality: {**estimate.model_dump(), "source": "client"}
         for modality, estimate in message.emotions.items()
@@ -102,7 +108,7 @@ def store_observation(
         distance_cm=message.distance_cm,
         user_action=message.action or "",
         emotions=emotions,
-        environment=dict(message.environment),
+        environment=environment,
         frame_kind=message.frame if jpeg else "",
     )
     try:

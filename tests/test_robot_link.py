@@ -187,6 +187,11 @@ async def test_a_pcm_chunk_becomes_a_sound_level(signed_in):
     observation = await db(Observation.objects.get)(pk=ack["observation"])
     # A sine at a tenth of full scale: -23 dBFS, plus the microphone's 90 dB calibration.
     assert observation.sound_db == pytest.approx(67.0, abs=0.2)
+    # Its prosody is kept for the speech model (a steady 100 Hz tone), the audio is not.
+    from robot.perception.voice import FEATURES, SPEECH_FEATURES
+
+    prosody = dict(zip(FEATURES, observation.environment[SPEECH_FEATURES], strict=True))
+    assert prosody["pitch_hz_mean"] == pytest.approx(100, abs=3)
 
 
 async def test_telemetry_is_kept_on_the_robot(signed_in, robot):

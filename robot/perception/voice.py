@@ -55,6 +55,22 @@ def level_db(samples: np.ndarray, calibration_db: float) -> float:
     return max(0.0, min(MAX_DB, 20 * math.log10(rms) + calibration_db))
 
 
+# The observation's environment keeps a chunk's prosody under this key (never the audio), so
+# the perception worker can read the emotion in the patient's voice.
+SPEECH_FEATURES = "speech_prosody"
+MIN_SPEECH_S = 0.25
+
+
+def speech_features(samples: np.ndarray, rate: int) -> list[float] | None:
+    """A PCM chunk's prosody (``FEATURES``), or None when it is too short to tell."""
+    if samples.size < rate * MIN_SPEECH_S:
+        return None
+    features = prosody(samples, rate)
+    if not np.all(np.isfinite(features)):
+        return None
+    return [round(float(value), 5) for value in features]
+
+
 def pcm_level_db(pcm: Pcm, calibration_db: float) -> float:
     return level_db(pcm_samples(pcm), calibration_db)
 

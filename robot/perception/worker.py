@@ -18,13 +18,18 @@ import datetime
 import logging
 from dataclasses import dataclass, field, replace
 
+import numpy as np
 from django.conf import settings
 
 from robot.models import Decision, FaceEnrolment, Observation
-from robot.perception import activity, environment, gesture
+from robot.perception import activity, environment, gesture, voice
 from robot.perception.faces import FrameError
 from robot.perception.identity import embedding, recognise
-from robot.perception.registry import active_expression_model, active_gesture_model
+from robot.perception.registry import (
+    active_expression_model,
+    active_gesture_model,
+    active_speech_model,
+)
 from robot.perception.vision import Stopwatch, decode, read_face
 
 logger = logging.getLogger(__name__)
@@ -47,6 +52,7 @@ class Perceived:
     activity: dict = field(default_factory=dict)
     gesture: dict | None = None
     gesture_features: dict = field(default_factory=dict)
+    speech: dict | None = None
     timings_ms: dict = field(default_factory=dict)
 
     @property
@@ -62,7 +68,8 @@ class Perceived:
     def apply(self, observation: Observation) -> None:
         """Put the server's readings into the observation beside the robot's own."""
         emotions = dict(observation.emotions)
-        for modality, estimate in (("face", self.face), ("gesture", self.gesture)):
+        estimates = (("face", self.face), ("gesture", self.gesture), ("speech", self.speech))
+        for modality, estimate in estimates:
             if estimate is not None:
                 theirs = emotions.get(modality)
                 theirs = theirs if isinstance(theirs, list) else [theirs] if theirs else []
@@ -135,9 +142,10 @@ def in_context(
         read.update(motion.as_dict())
     frames = [(ts.timestamp(), frame) for ts, frame in recent]
     frames.append((observation.ts.timestamp(), seen.frame))
+    heard = _speech_estimate(observation.environment.get(voice.SPEECH_FEATURES))
     features = gesture.movement(*gesture.track_of(frames))
     if features is None:
-        return replace(seen, environment={**seen.environment, **facts}, activity=read)
+        return replace(seen, environment={**seen.environment, **facts}, activity=read, speech=heard)
     model = active_gesture_model()
     return replace(
         seen,
@@ -146,7 +154,20 @@ def in_context(
         # An untrained model's estimate (confidence 0) would only hide the robot's own.
         gesture=model.estimate_of(features) if model.trained else None,
         gesture_features=gesture.describe(features),
+        speech=heard,
     )
+
+
+def _speech_estimate(features) -> dict | None:
+    """The speech modality's estimate from a chunk's prosody; None until a model is trained
+    (an untrained estimate, confidence 0, would only hide the robot's own)."""
+    if not isinstance(features, list) or len(features) != len(voice.FEATURES):
+        return None
+    values = np.array(features, dtype=np.float32)
+    if not np.all(np.isfinite(values)):
+        return None
+    model = active_speech_model()
+    return model.estimate_of(values) if model.trained else None
 
 
 def _face_track(ts: datetime.datetime, frame: dict | None, recent: list) -> list:
