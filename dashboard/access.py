@@ -5,9 +5,20 @@ these querysets, so a record of another ward is simply not found (404) rather th
 out afterwards by each view.
 """
 
+from django.contrib.auth.decorators import login_required, permission_required
+
 from robot.models import Patient, Robot, Ward
 
 SEE_ALL_WARDS = "dashboard.view_all_wards"
+
+
+def requires(perm: str):
+    """A view for signed-in users only (others go to sign-in); without ``perm``, 403."""
+
+    def decorate(view):
+        return login_required(permission_required(perm, raise_exception=True)(view))
+
+    return decorate
 
 
 def sees_all_wards(user) -> bool:

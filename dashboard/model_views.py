@@ -10,7 +10,7 @@ from django.shortcuts import get_object_or_404, redirect, render
 from django.utils.text import capfirst
 from django.views.decorators.http import require_POST
 
-from dashboard.views import _can
+from dashboard.access import requires
 from robot.models import PerceptionModel
 from robot.perception.expression import SHORT_NAMES
 from robot.perception.registry import activate_model
@@ -109,12 +109,12 @@ def modalities() -> list[dict]:
     return shown
 
 
-@_can("robot.view_perceptionmodel")
+@requires("robot.view_perceptionmodel")
 def model_list(request):
     return render(request, "dashboard/models/list.html", {"modalities": modalities()})
 
 
-@_can("robot.view_perceptionmodel")
+@requires("robot.view_perceptionmodel")
 def model_detail(request, pk):
     model = get_object_or_404(PerceptionModel, pk=pk)
     shown = evaluations_of(model)
@@ -136,7 +136,7 @@ def model_detail(request, pk):
 
 
 @require_POST
-@_can("robot.activate_perceptionmodel")
+@requires("robot.activate_perceptionmodel")
 def model_activate(request, pk):
     model = get_object_or_404(PerceptionModel, pk=pk)
     activate_model(model)

@@ -2,7 +2,6 @@ import csv
 import datetime
 
 from django.contrib import messages
-from django.contrib.auth.decorators import login_required, permission_required
 from django.db.models import Avg, Count, Exists, FloatField, OuterRef, Q, Subquery
 from django.db.models.fields.json import KT
 from django.db.models.functions import Cast
@@ -15,7 +14,7 @@ from django.views.decorators.cache import never_cache
 from django.views.decorators.http import require_POST
 
 from dashboard import alerts, reports
-from dashboard.access import patients_of, robots_of, wards_of
+from dashboard.access import patients_of, requires, robots_of, wards_of
 from dashboard.exports import fhir_bundle, safe_cell, write_alerts, write_decisions
 from dashboard.forms import PatientForm, SurveyForm
 from dashboard.models import Alert, Survey
@@ -24,16 +23,7 @@ from robot import commands
 from robot.models import Decision, Observation, RobotSession, Visit
 
 
-def _can(perm: str):
-    """Signed-in users only (others go to sign-in); a signed-in user without ``perm`` gets 403."""
-
-    def decorate(view):
-        return login_required(permission_required(perm, raise_exception=True)(view))
-
-    return decorate
-
-
-@_can("robot.view_ward")
+@requires("robot.view_ward")
 def ward_list(request):
     wards = wards_of(request.user).annotate(
         patient_count=Count("patients", distinct=True), robot_count=Count("robots", distinct=True)
@@ -41,7 +31,7 @@ def ward_list(request):
     return render(request, "dashboard/ward_list.html", {"wards": wards})
 
 
-@_can("robot.view_ward")
+@requires("robot.view_ward")
 def ward_detail(request, pk):
     """The live ward: a card per patient, open alerts and robots, updated over the socket."""
     ward = get_object_or_404(wards_of(request.user), pk=pk)
@@ -82,7 +72,7 @@ def _answer_alert(request, pk, answer, done: str):
 
 
 @require_POST
-@_can("dashboard.answer_alert")
+@requires("dashboard.answer_alert")
 def alert_acknowledge(request, pk):
     return _answer_alert(
         request, pk, lambda alert: alerts.acknowledge(alert, request.user), "You acknowledged"
@@ -90,7 +80,7 @@ def alert_acknowledge(request, pk):
 
 
 @require_POST
-@_can("dashboard.answer_alert")
+@requires("dashboard.answer_alert")
 def alert_resolve(request, pk):
     outcome = request.POST.get("outcome", "")
     return _answer_alert(
@@ -99,7 +89,7 @@ def alert_resolve(request, pk):
 
 
 @require_POST
-@_can("dashboard.answer_alert")
+@requires("dashboard.answer_alert")
 def missed_call(request, pk):
     patient = get_object_or_404(patients_of(request.user), pk=pk)
     alerts.report_missed_call(patient, request.user)
@@ -109,7 +99,7 @@ def missed_call(request, pk):
     return redirect(patient)
 
 
-@_can("robot.view_patient")
+@requires("robot.view_patient")
 def patient_list(request):
     query = request.GET.get("q", "").strip()
     patients = patients_of(request.user).select_related("ward", "assigned_robot")
@@ -132,7 +122,7 @@ def patient_list(request):
     )
 
 
-@_can("robot.view_patient")
+@requires("robot.view_patient")
 def patient_detail(request, pk):
     patient = get_object_or_404(
         patients_of(request.user).select_related("ward", "assigned_robot"), pk=pk
@@ -152,7 +142,7 @@ def patient_detail(request, pk):
     )
 
 
-@_can("robot.view_patient")
+@requires("robot.view_patient")
 def patient_timeline(request, pk):
     patient = get_object_or_404(patients_of(request.user), pk=pk)
     try:
@@ -162,7 +152,7 @@ def patient_timeline(request, pk):
     return JsonResponse({"patient": patient.pk, "points": timeline(patient, hours)})
 
 
-@_can("robot.view_recording")
+@requires("robot.view_recording")
 def patient_moment(request, pk):
     """The frame recorded nearest ``?at=`` (ISO time) and the decision made from it."""
     patient = get_object_or_404(patients_of(request.user), pk=pk)
@@ -179,7 +169,7 @@ def patient_moment(request, pk):
     return JsonResponse(moment(patient, at))
 
 
-@_can("robot.view_recording")
+@requires("robot.view_recording")
 def recording(request, pk, visit_id):
     visits = Visit.objects.filter(patient__in=patients_of(request.user))
     visit = get_object_or_404(visits.select_related("patient", "robot"), pk=visit_id, patient_id=pk)
@@ -201,7 +191,7 @@ def recording(request, pk, visit_id):
     return render(request, "dashboard/recording.html", {"visit": visit, "frames": frames})
 
 
-@_can("robot.view_recording")
+@requires("robot.view_recording")
 def recorded_frame(request, observation_id):
     recorded = Observation.objects.exclude(frame="").filter(
         visit__patient__in=patients_of(request.user)
@@ -212,7 +202,7 @@ def recorded_frame(request, observation_id):
     return response
 
 
-@_can("robot.add_patient")
+@requires("robot.add_patient")
 def patient_create(request):
     form = PatientForm(
         request.POST or None, initial={"ward": request.GET.get("ward")}, user=request.user
@@ -224,7 +214,7 @@ def patient_create(request):
     return render(request, "dashboard/patient_form.html", {"form": form, "patient": None})
 
 
-@_can("robot.change_patient")
+@requires("robot.change_patient")
 def patient_edit(request, pk):
     patient = get_object_or_404(patients_of(request.user), pk=pk)
     form = PatientForm(request.POST or None, instance=patient, user=request.user)
@@ -240,12 +230,12 @@ def _robots(user):
     return robots_of(user).select_related("ward").annotate(online=Exists(open_sessions))
 
 
-@_can("robot.view_robot")
+@requires("robot.view_robot")
 def robot_list(request):
     return render(request, "dashboard/robot_list.html", {"robots": _robots(request.user)})
 
 
-@_can("robot.view_robot")
+@requires("robot.view_robot")
 def robot_detail(request, pk):
     robot = get_object_or_404(_robots(request.user), pk=pk)
     commands = robot.commands.select_related("issued_by")[:50]
@@ -271,7 +261,7 @@ ROBOT_ACTIONS = {
 
 
 @require_POST
-@_can("robot.command_robot")
+@requires("robot.command_robot")
 def robot_command(request, pk):
     robot = get_object_or_404(robots_of(request.user), pk=pk)
     action = request.POST.get("action", "")
@@ -293,7 +283,7 @@ def robot_command(request, pk):
 
 @require_POST
 @never_cache
-@_can("robot.change_robot")
+@requires("robot.change_robot")
 def robot_token_new(request, pk):
     robot = get_object_or_404(robots_of(request.user), pk=pk)
     token = robot.issue_token()
@@ -301,7 +291,7 @@ def robot_token_new(request, pk):
 
 
 @require_POST
-@_can("robot.change_robot")
+@requires("robot.change_robot")
 def robot_token_revoke(request, pk):
     robot = get_object_or_404(robots_of(request.user), pk=pk)
     robot.revoke_token()
@@ -309,7 +299,7 @@ def robot_token_revoke(request, pk):
     return redirect("dashboard-robots")
 
 
-@_can("dashboard.add_survey")
+@requires("dashboard.add_survey")
 def survey_create(request, pk):
     patient = get_object_or_404(patients_of(request.user), pk=pk)
     form = SurveyForm(request.POST or None)
@@ -338,7 +328,7 @@ def _surveys_of(user):
     return Survey.objects.filter(patient__in=patients_of(user))
 
 
-@_can("dashboard.view_survey")
+@requires("dashboard.view_survey")
 def survey_summary(request):
     rows = list(_survey_rows(request.user))
     overall = _surveys_of(request.user).aggregate(**{q: Avg(q) for q in Survey.QUESTIONS})
@@ -349,7 +339,7 @@ def survey_summary(request):
     )
 
 
-@_can("dashboard.view_survey")
+@requires("dashboard.view_survey")
 def survey_csv(request):
     response = HttpResponse(content_type="text/csv; charset=utf-8")
     response["Content-Disposition"] = 'attachment; filename="rna-surveys.csv"'
@@ -376,7 +366,7 @@ def survey_csv(request):
 # Reports and exports ----------------------------------------------------------------------
 
 
-@_can("robot.view_patient")
+@requires("robot.view_patient")
 def patient_report(request, pk):
     patient = get_object_or_404(patients_of(request.user).select_related("ward"), pk=pk)
     try:
@@ -393,7 +383,7 @@ def patient_report(request, pk):
     )
 
 
-def _export_filters(request, rows, patient_field: str):
+def _export_filters(request, rows):
     """Rows of the person's wards, narrowed by ``ward`` and ``patient`` ids when given."""
     patients = patients_of(request.user)
     for name in ("ward", "patient"):
@@ -402,13 +392,13 @@ def _export_filters(request, rows, patient_field: str):
             raise reports.PeriodError(f"“{name}” must be a number, not {value!r}.")
         if value:
             patients = patients.filter(**{"ward_id" if name == "ward" else "pk": int(value)})
-    return rows.filter(**{f"{patient_field}__in": patients})
+    return rows.filter(patient__in=patients)
 
 
-def _csv_export(request, rows, patient_field: str, time_field: str, name: str, write):
+def _csv_export(request, rows, time_field: str, name: str, write):
     try:
         period = reports.parse_period(request.GET, default_days=30)
-        rows = _export_filters(request, rows, patient_field)
+        rows = _export_filters(request, rows)
     except reports.PeriodError as error:
         return HttpResponse(str(error), status=400, content_type="text/plain; charset=utf-8")
     rows = rows.filter(**{f"{time_field}__gte": period.start, f"{time_field}__lt": period.end})
@@ -419,19 +409,17 @@ def _csv_export(request, rows, patient_field: str, time_field: str, name: str, w
     return response
 
 
-@_can("robot.view_decision")
+@requires("robot.view_decision")
 def decisions_csv(request):
-    return _csv_export(
-        request, Decision.objects.all(), "patient", "ts", "decisions", write_decisions
-    )
+    return _csv_export(request, Decision.objects.all(), "ts", "decisions", write_decisions)
 
 
-@_can("dashboard.view_alert")
+@requires("dashboard.view_alert")
 def alerts_csv(request):
-    return _csv_export(request, Alert.objects.all(), "patient", "raised_at", "alerts", write_alerts)
+    return _csv_export(request, Alert.objects.all(), "raised_at", "alerts", write_alerts)
 
 
-@_can("robot.view_observation")
+@requires("robot.view_observation")
 def patient_fhir(request, pk):
     patient = get_object_or_404(patients_of(request.user), pk=pk)
     try:

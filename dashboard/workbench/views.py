@@ -12,9 +12,8 @@ from django.shortcuts import get_object_or_404, redirect, render
 from django.views.decorators.http import require_GET, require_POST
 
 import fkbs
-from dashboard.access import patients_of, wards_of
+from dashboard.access import patients_of, requires, wards_of
 from dashboard.models import Draft, ReplayRun
-from dashboard.views import _can
 from dashboard.workbench import audit, drafts, replay, sandbox, versions
 from dashboard.workbench import spec as specs
 from dashboard.workbench import surface as surfaces
@@ -80,7 +79,7 @@ def _draft_state(draft: Draft) -> dict:
 # ---------------------------------------------------------------------------------- pages
 
 
-@_can(EDIT)
+@requires(EDIT)
 def home(request):
     versions_list = RuleBaseVersion.objects.select_related("author")
     active = versions_list.filter(is_active=True).first()
@@ -97,7 +96,7 @@ def home(request):
     )
 
 
-@_can(EDIT)
+@requires(EDIT)
 @require_POST
 def draft_new(request):
     form = StartDraftForm(request.POST)
@@ -110,7 +109,7 @@ def draft_new(request):
     return redirect("workbench-draft", pk=draft.pk)
 
 
-@_can(EDIT)
+@requires(EDIT)
 @require_GET
 def draft_page(request, pk):
     draft = get_object_or_404(Draft.objects.select_related("base_version", "saved_as"), pk=pk)
@@ -128,13 +127,13 @@ def draft_page(request, pk):
     )
 
 
-@_can(EDIT)
+@requires(EDIT)
 @require_GET
 def draft_state(request, pk):
     return JsonResponse(_draft_state(get_object_or_404(Draft, pk=pk)))
 
 
-@_can(EDIT)
+@requires(EDIT)
 @require_POST
 def draft_validate(request, pk):
     draft = get_object_or_404(Draft, pk=pk)
@@ -145,7 +144,7 @@ def draft_validate(request, pk):
     return JsonResponse({"errors": errors, "valid": not errors})
 
 
-@_can(EDIT)
+@requires(EDIT)
 @require_POST
 def draft_rules(request, pk):
     draft = get_object_or_404(Draft, pk=pk)
@@ -178,7 +177,7 @@ TERM_OPERATIONS = {
 }
 
 
-@_can(EDIT)
+@requires(EDIT)
 @require_POST
 def draft_terms(request, pk):
     draft = get_object_or_404(Draft, pk=pk)
@@ -195,7 +194,7 @@ def draft_terms(request, pk):
     return JsonResponse(_draft_state(draft))
 
 
-@_can(EDIT)
+@requires(EDIT)
 @require_POST
 def draft_variables(request, pk):
     draft = get_object_or_404(Draft, pk=pk)
@@ -216,7 +215,7 @@ def draft_variables(request, pk):
     return JsonResponse(_draft_state(draft))
 
 
-@_can(EDIT)
+@requires(EDIT)
 @require_POST
 def draft_sandbox(request, pk):
     draft = get_object_or_404(Draft, pk=pk)
@@ -241,7 +240,7 @@ def draft_sandbox(request, pk):
     return JsonResponse(result)
 
 
-@_can(EDIT)
+@requires(EDIT)
 @require_GET
 def draft_surface(request, pk):
     """``?output=&x=&y=`` with ``held.<input>=`` values; ``minus=active`` or a version id
@@ -276,7 +275,7 @@ def draft_surface(request, pk):
     return JsonResponse(result)
 
 
-@_can(EDIT)
+@requires(EDIT)
 @require_POST
 def draft_save(request, pk):
     draft = get_object_or_404(Draft, pk=pk)
@@ -310,7 +309,7 @@ def _download(text: str, name: str, fmt: str) -> HttpResponse:
     return response
 
 
-@_can(EDIT)
+@requires(EDIT)
 @require_GET
 def draft_export(request, pk, fmt):
     draft = get_object_or_404(Draft, pk=pk)
@@ -322,7 +321,7 @@ def draft_export(request, pk, fmt):
     return _download(text, f"draft-{draft.pk}", fmt)
 
 
-@_can(EDIT)
+@requires(EDIT)
 @require_GET
 def version_export(request, pk, fmt):
     version = get_object_or_404(RuleBaseVersion, pk=pk)
@@ -334,7 +333,7 @@ def version_export(request, pk, fmt):
     return _download(text, f"rule-base-v{version.pk}", fmt)
 
 
-@_can(EDIT)
+@requires(EDIT)
 @require_POST
 def import_file(request):
     form = ImportForm(request.POST, request.FILES)
@@ -352,7 +351,7 @@ def import_file(request):
     return redirect("workbench-draft", pk=draft.pk)
 
 
-@_can(ACTIVATE)
+@requires(ACTIVATE)
 @require_POST
 def version_activate(request, pk):
     version = get_object_or_404(RuleBaseVersion, pk=pk)
@@ -364,7 +363,7 @@ def version_activate(request, pk):
     return redirect("workbench-home")
 
 
-@_can(EDIT)
+@requires(EDIT)
 @require_GET
 def version_diff(request):
     chosen = [request.GET.get("a", ""), request.GET.get("b", "")]
@@ -389,7 +388,7 @@ def version_diff(request):
     )
 
 
-@_can(EDIT)
+@requires(EDIT)
 @require_POST
 def replay_new(request, pk):
     draft = get_object_or_404(Draft, pk=pk)
@@ -415,14 +414,14 @@ def replay_new(request, pk):
     return redirect("workbench-replay", pk=job.pk)
 
 
-@_can(EDIT)
+@requires(EDIT)
 @require_GET
 def replay_page(request, pk):
     job = get_object_or_404(ReplayRun.objects.select_related("draft", "patient", "ward"), pk=pk)
     return render(request, "dashboard/workbench/replay.html", {"job": job})
 
 
-@_can(EDIT)
+@requires(EDIT)
 @require_GET
 def replay_status(request, pk):
     job = get_object_or_404(ReplayRun, pk=pk)
@@ -437,7 +436,7 @@ def replay_status(request, pk):
     )
 
 
-@_can(WEIGHTS)
+@requires(WEIGHTS)
 def weights_page(request):
     form = NewProfileForm(request.POST or None)
     if request.method == "POST" and form.is_valid():
@@ -452,7 +451,7 @@ def weights_page(request):
     )
 
 
-@_can(WEIGHTS)
+@requires(WEIGHTS)
 def weight_profile(request, pk):
     profile = get_object_or_404(WeightProfile.objects.select_related("ward", "patient"), pk=pk)
     w = profile.weights
@@ -476,7 +475,7 @@ def weight_profile(request, pk):
     )
 
 
-@_can(WEIGHTS)
+@requires(WEIGHTS)
 @require_POST
 def weight_revert(request, pk):
     change = get_object_or_404(WeightChange.objects.select_related("profile"), pk=pk)
@@ -485,7 +484,7 @@ def weight_revert(request, pk):
     return redirect("workbench-weight-profile", pk=change.profile_id)
 
 
-@_can(AUDIT)
+@requires(AUDIT)
 @require_GET
 def audit_log(request):
     return render(request, "dashboard/workbench/audit.html", {"entries": audit.log()})
