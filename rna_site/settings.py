@@ -252,6 +252,11 @@ else:
     CELERY_BROKER_URL = REDIS_URL
     CELERY_RESULT_BACKEND = REDIS_URL
 CELERY_TASK_ALWAYS_EAGER = TASKS_IN_PROCESS
+# Most frames one perception task reads together: its own and the next waiting frame of each
+# other robot, their faces in one pass of the network (robot.batching); 1 reads each alone.
+# It pays where one reader serves many robots (in process, or one GPU worker); several CPU
+# worker processes are better left to read in parallel (README, Perception).
+PERCEPTION_BATCH = env_int("RNA_PERCEPTION_BATCH", 8 if TASKS_IN_PROCESS else 1, minimum=1)
 CELERY_TASK_SERIALIZER = "json"
 CELERY_ACCEPT_CONTENT = ["json"]
 CELERY_RESULT_EXPIRES = 3600

@@ -19,6 +19,7 @@ import math
 import os
 import shutil
 import socket
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -580,7 +581,14 @@ def analyse(raw: Raw, fleet: list[BenchRobot]) -> dict:
     runs = Observation.objects.filter(robot_id__in=robot_ids, received_at__gte=raw.started)
     decisions = list(
         Decision.objects.filter(observation__in=runs).values(
-            "pk", "ts", "decided_at", "timings_ms", "call_raised", "observation__received_at"
+            "pk",
+            "ts",
+            "decided_at",
+            "timings_ms",
+            "call_raised",
+            "observation__received_at",
+            "perception__frame__status",
+            "perception__frame__batch",
         )
     )
     stages: dict[str, list[float]] = {
@@ -679,8 +687,22 @@ def analyse(raw: Raw, fleet: list[BenchRobot]) -> dict:
             "reasons": reasons,
             "drained": raw.drained,
         },
+        "faces_per_network_pass": faces_per_pass(decisions),
         "processes": raw.usage,
     }
+
+
+def faces_per_pass(decisions: list[dict]) -> dict:
+    """How many faces the expression network read together for the decided frames with one
+    (robot.batching): frames by batch size, and the mean, under ``settings.PERCEPTION_BATCH``."""
+    sizes = [
+        d["perception__frame__batch"] or 1
+        for d in decisions
+        if d["perception__frame__status"] == "face"
+    ]
+    by_size = {size: sizes.count(size) for size in sorted(set(sizes))}
+    mean = round(statistics.fmean(sizes), 2) if sizes else None
+    return {"limit": settings.PERCEPTION_BATCH, "frames_by_batch": by_size, "mean": mean}
 
 
 STAGE_ORDER = [
@@ -782,6 +804,12 @@ def table(report: dict) -> str:
     ]
     if d["reasons"] or d["robot_errors"]:
         lines.append(f"why: {d['reasons']} robot errors: {d['robot_errors']}")
+    batches = report.get("faces_per_network_pass")
+    if batches:
+        lines.append(
+            f"faces per network pass (at most {batches['limit']}): mean {batches['mean']}; "
+            f"frames by batch size {batches['frames_by_batch']}"
+        )
     lines.append("")
     lines.append(f"{'process':<40}{'CPU % of a core':>16}{'peak RSS MiB':>14}{'procs':>7}")
     for role, usage in report["processes"].items():

@@ -7,12 +7,14 @@ from celery import shared_task
 from django.db import DatabaseError
 from django.utils import timezone
 
-from robot.approach import guide
-from robot.perception.worker import perceive
+from robot.batching import BeingRead, read_and_decide
 from robot.recording import purge_expired
-from robot.shedding import decide_unless_shed, reading
 
 logger = logging.getLogger(__name__)
+
+# A batch is read and decided in well under a second; its frames' own tasks look again then.
+BEING_READ_RETRY_S = 1.0
+BEING_READ_RETRIES = 10
 
 
 @shared_task(name="robot.ping")
@@ -23,6 +25,7 @@ def ping() -> dict:
 
 @shared_task(
     name="robot.perception.process_observation",
+    bind=True,
     acks_late=True,
     reject_on_worker_lost=True,
     autoretry_for=(DatabaseError,),
@@ -31,15 +34,19 @@ def ping() -> dict:
     retry_backoff_max=10,
     retry_jitter=True,
 )
-def process_observation(observation_id: int) -> int | None:
-    """Perceive and decide on one stored observation; safe to run again (acks_late).
+def process_observation(self, observation_id: int) -> int | None:
+    """Perceive and decide one stored observation, with other robots' waiting frames beside it
+    (robot.batching); safe to run again (acks_late).
 
     A shed observation (robot.shedding) ends here at once, with no decision.
     """
     try:
-        with reading(observation_id):
-            guide(observation_id)
-            decision = decide_unless_shed(observation_id, perceive(observation_id))
+        decision = read_and_decide(observation_id)
+    except BeingRead as busy:
+        # Another worker's batch is deciding it: look again once that batch is done.
+        raise self.retry(
+            exc=busy, countdown=BEING_READ_RETRY_S, max_retries=BEING_READ_RETRIES
+        ) from busy
     except DatabaseError as error:
         # Nothing of the decision was kept (one transaction); the retry decides it afresh.
         logger.warning(

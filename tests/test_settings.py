@@ -22,6 +22,7 @@ def load_settings(monkeypatch, tmp_path, **environ) -> dict:
         "ALLOWED_HOSTS",
         "LOG_LEVEL",
         "RNA_HTTPS",
+        "RNA_PERCEPTION_BATCH",
     ]:
         monkeypatch.delenv(name, raising=False)
     monkeypatch.setenv("RNA_DATA_DIR", str(tmp_path))
@@ -134,3 +135,15 @@ def test_behind_tls_cookies_are_secure(monkeypatch, tmp_path):
     config = load_settings(monkeypatch, tmp_path, RNA_HTTPS="true")
     assert config["SESSION_COOKIE_SECURE"] and config["CSRF_COOKIE_SECURE"]
     assert config["SECURE_PROXY_SSL_HEADER"] == ("HTTP_X_FORWARDED_PROTO", "https")
+
+
+def test_one_reader_in_process_batches_faces_and_celery_workers_read_alone(monkeypatch, tmp_path):
+    assert load_settings(monkeypatch, tmp_path)["PERCEPTION_BATCH"] == 8
+    workers = load_settings(monkeypatch, tmp_path, REDIS_URL="redis://127.0.0.1:6379/0")
+    assert workers["PERCEPTION_BATCH"] == 1
+    one_gpu_worker = load_settings(
+        monkeypatch, tmp_path, REDIS_URL="redis://127.0.0.1:6379/0", RNA_PERCEPTION_BATCH="16"
+    )
+    assert one_gpu_worker["PERCEPTION_BATCH"] == 16
+    with pytest.raises(ImproperlyConfigured, match="RNA_PERCEPTION_BATCH"):
+        load_settings(monkeypatch, tmp_path, RNA_PERCEPTION_BATCH="0")

@@ -8,6 +8,7 @@ import numpy as np
 import torch
 
 from robot.perception.expression import ExpressionModel
+from robot.perception.faces import crop, largest_face, read_jpeg
 from robot.perception.vision import read_frame
 from robot.perception.voice import pcm_level_db
 from robot.protocol import Pcm
@@ -46,6 +47,31 @@ def bench(jpeg: bytes, model: ExpressionModel, frames: int = 50, warmup: int = 3
         }
         for stage, values in runs.items()
     }
+
+
+def bench_batches(
+    jpeg: bytes, model: ExpressionModel, sizes=(1, 2, 4, 8), rounds: int = 30, warmup: int = 3
+) -> dict[int, dict]:
+    """The expression network's median time for a batch of the frame's face, at each size:
+    {faces: {"batch_ms", "per_face_ms"}}. Perception workers read several robots' waiting
+    faces in one batch (robot.batching)."""
+    image = read_jpeg(jpeg)
+    box = largest_face(image)
+    if box is None:
+        raise ValueError("the frame shows no face to read")
+    face = crop(image, box)
+    figures = {}
+    for size in sizes:
+        faces = [face] * size
+        times = []
+        for index in range(warmup + rounds):
+            started = time.perf_counter()
+            model.probabilities(faces)
+            if index >= warmup:
+                times.append((time.perf_counter() - started) * 1000)
+        batch_ms = statistics.median(times)
+        figures[size] = {"batch_ms": batch_ms, "per_face_ms": batch_ms / size}
+    return figures
 
 
 def machine() -> str:

@@ -16,6 +16,7 @@ visit's recent observations; what the robot sent itself wins over both.
 
 import datetime
 import logging
+import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -30,7 +31,15 @@ from robot.perception.registry import (
     active_gesture_model,
     active_speech_model,
 )
-from robot.perception.vision import Stopwatch, decode, read_face
+from robot.perception.vision import (
+    FaceReading,
+    FaceSearch,
+    Stopwatch,
+    decode,
+    describe,
+    find_faces,
+    read_expressions,
+)
 
 logger = logging.getLogger(__name__)
 
@@ -86,21 +95,58 @@ class Perceived:
             observation.user_action = self.user_action
 
 
+@dataclass(frozen=True)
+class Frame:
+    """One JPEG to read, with what the server knows around it."""
+
+    jpeg: bytes
+    face_crop: bool = False
+    fov_deg: float = 60.0
+    # What the visit's last frame showed, if anything.
+    previous: dict | None = None
+    ward_id: int | None = None
+
+
 def perceive(observation_id: int) -> Perceived | None:
     """What the server perceives in a pending observation; None when it is not pending."""
-    observation = (
+    return perceive_together([observation_id]).get(observation_id)
+
+
+def perceive_together(observation_ids: list[int]) -> dict[int, Perceived]:
+    """What the server perceives in each of the observations that is pending, by id.
+
+    The observations are of different visits (robot.batching): their faces go through the
+    expression network in one batch.
+    """
+    observations = (
         Observation.objects.select_related("session", "visit__patient")
-        .filter(pk=observation_id, status=Observation.Status.PENDING)
-        .first()
+        .filter(pk__in=observation_ids, status=Observation.Status.PENDING)
+        .order_by("ts", "pk")
     )
-    if observation is None:
-        return None
-    recent = _recent_frames(observation)
-    seen = _read_stored_frame(observation, recent[-1][1] if recent else None)
-    return in_context(seen, observation, recent, _recent_levels(observation))
+    recent = {observation.pk: _recent_frames(observation) for observation in observations}
+    stored = {
+        observation.pk: _stored_frame(observation, recent[observation.pk])
+        for observation in observations
+    }
+    to_read = [(pk, frame) for pk, frame in stored.items() if isinstance(frame, Frame)]
+    seen = dict(
+        zip(
+            [pk for pk, _ in to_read],
+            perceive_frames([frame for _, frame in to_read]),
+            strict=True,
+        )
+    )
+    perceived = {}
+    for observation in observations:
+        found = seen.get(observation.pk, stored[observation.pk])
+        perceived[observation.pk] = in_context(
+            found, observation, recent[observation.pk], _recent_levels(observation)
+        )
+    return perceived
 
 
-def _read_stored_frame(observation: Observation, previous: dict | None) -> Perceived:
+def _stored_frame(observation: Observation, recent: list) -> Frame | Perceived:
+    """The observation's frame to read; what it perceived already when there is none to read."""
     if not observation.frame:
         return Perceived()
     try:
@@ -111,11 +157,11 @@ def _read_stored_frame(observation: Observation, previous: dict | None) -> Perce
         message = f"the stored frame cannot be read ({error}); {OTHER_READINGS_USED}"
         return Perceived({"status": "unreadable", "message": message})
     capabilities = observation.session.capabilities if observation.session else {}
-    return perceive_frame(
+    return Frame(
         jpeg,
         face_crop=observation.frame_kind == "face",
         fov_deg=capabilities.get("camera_fov_deg", 60.0),
-        previous=previous,
+        previous=recent[-1][1] if recent else None,
         ward_id=observation.visit.patient.ward_id,
     )
 
@@ -191,28 +237,76 @@ def perceive_frame(
     ward_id: int | None = None,
 ) -> Perceived:
     """What one JPEG shows; ``previous`` is what the visit's last frame showed, if anything."""
+    return perceive_frames([Frame(jpeg, face_crop, fov_deg, previous, ward_id)])[0]
+
+
+def perceive_frames(frames: list[Frame]) -> list[Perceived]:
+    """What each JPEG shows, in order.
+
+    Their faces go through the expression network together, in one batch, so each frame's
+    ``expression`` time is the batch's, and a frame read with others says how many faces
+    the batch held.
+    """
     model = active_expression_model()
+    # Each frame's clock starts when its turn comes, not when the batch's does.
+    sightings = [_search(frame) for frame in frames]
+    decoded = [search for search, _ in sightings if isinstance(search, FaceSearch)]
+    started = time.perf_counter()
+    expressions = iter(read_expressions(decoded, model))
+    batch_ms = (time.perf_counter() - started) * 1000
+    faces_read = sum(search.found for search in decoded)
+    enrolled = FaceEnrolment.objects.exists() if faces_read else False
+    perceived = []
+    for frame, (search, watch) in zip(frames, sightings, strict=True):
+        if isinstance(search, Perceived):
+            perceived.append(search)
+            continue
+        probabilities = next(expressions)
+        if search.found:
+            watch.took("expression", batch_ms)
+        reading = describe(search, probabilities, watch, frame.fov_deg)
+        perceived.append(_perceived(frame, search, reading, model, watch, enrolled, faces_read))
+    return perceived
+
+
+def _search(frame: Frame) -> tuple[FaceSearch | Perceived, Stopwatch]:
     watch = Stopwatch()
     try:
-        image = decode(jpeg, watch)
+        image = decode(frame.jpeg, watch)
     except FrameError as error:
-        return Perceived({"status": "bad_jpeg", "message": f"{error}; {OTHER_READINGS_USED}"})
-    reading = read_face(image, model, watch, face_crop, fov_deg)
-    frame = {"status": reading.status, "faces": reading.faces, "model": model.version}
+        bad = Perceived({"status": "bad_jpeg", "message": f"{error}; {OTHER_READINGS_USED}"})
+        return bad, watch
+    return find_faces(image, watch, frame.face_crop), watch
+
+
+def _perceived(
+    frame: Frame,
+    search: FaceSearch,
+    reading: FaceReading,
+    model,
+    watch: Stopwatch,
+    enrolled: bool,
+    faces_read: int,
+) -> Perceived:
+    found = {"status": reading.status, "faces": reading.faces, "model": model.version}
     if not reading.found:
-        frame["message"] = f"no face in the frame, so no expression was read; {OTHER_READINGS_USED}"
+        found["message"] = f"no face in the frame, so no expression was read; {OTHER_READINGS_USED}"
     else:
-        frame["box"] = list(reading.box)
+        found["box"] = list(reading.box)
+        if faces_read > 1:
+            found["batch"] = faces_read
         if reading.head_pitch is not None:
-            frame["head_pitch"] = reading.head_pitch
-            frame["head_yaw"] = reading.head_yaw
-        if _same_face(previous, reading.box) and "identity" in previous:
-            frame["identity"] = previous["identity"]
-        elif FaceEnrolment.objects.exists():
-            frame["identity"] = recognise(embedding(image, reading.box), ward_id).as_dict()
+            found["head_pitch"] = reading.head_pitch
+            found["head_yaw"] = reading.head_yaw
+        if _same_face(frame.previous, reading.box) and "identity" in frame.previous:
+            found["identity"] = frame.previous["identity"]
+        elif enrolled:
+            found["identity"] = recognise(
+                embedding(search.image, reading.box), frame.ward_id
+            ).as_dict()
             watch.lap("identity")
     return Perceived(
-        frame=frame,
+        frame=found,
         face=reading.estimate(model.version),
         head_pitch=reading.head_pitch,
         environment={"light": reading.light},
