@@ -29,6 +29,10 @@ def create_app(name: str = "rna") -> Celery:
     app.conf.beat_schedule = {
         "purge-expired-recordings": {"task": "robot.purge_recordings", "schedule": 24 * 3600},
         "escalate-overdue-alerts": {"task": "dashboard.escalate_overdue_alerts", "schedule": 10},
+        "requeue-stranded-observations": {
+            "task": "robot.requeue_stranded_observations",
+            "schedule": 30,
+        },
     }
     app.autodiscover_tasks()
     # Packages inside an app whose tasks a worker must know too (autodiscovery looks only

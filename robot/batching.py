@@ -102,8 +102,8 @@ def _wait_for_earlier_frames(observation_id: int) -> None:
     A worker passes quickly over the frames another one batched (their tasks are retried),
     and can then take the robot's next frame while its earlier one is still being read:
     decided first, the later frame would make cognition refuse the earlier one. Their row
-    locks are released when the other batch commits. Waits are only ever for older frames of
-    one robot, so two workers never wait for each other.
+    locks are released when the other batch commits. A worker only ever waits for an older
+    frame of its own frame's robot, so no two workers can wait for each other in a circle.
     """
     observation = Observation.objects.filter(pk=observation_id).values("robot_id", "ts").first()
     if observation is None:
@@ -127,7 +127,7 @@ def _next_frames_of_other_robots(observation_id: int, limit: int) -> list[int]:
         Observation.objects.filter(pk=observation_id).values_list("robot_id", "status").first()
     ) or (None, None)
     if status != Observation.Status.PENDING:
-        # Its task ends at once (shed, or decided with another batch): under overload most do.
+        # Nothing to read (shed, or decided in another's batch), so nothing to read it with.
         return []
     next_of_its_robot = (
         Observation.objects.filter(robot_id=OuterRef("robot_id"), status=Observation.Status.PENDING)

@@ -9,6 +9,7 @@ from django.utils import timezone
 
 from robot.batching import BeingRead, read_and_decide
 from robot.recording import purge_expired
+from robot.recovery import requeue_stranded
 
 logger = logging.getLogger(__name__)
 
@@ -56,6 +57,12 @@ def process_observation(self, observation_id: int) -> int | None:
         )
         raise
     return decision.pk if decision else None
+
+
+@shared_task(name="robot.requeue_stranded_observations")
+def requeue_stranded_observations() -> int:
+    """Send observations left waiting with no task to the workers again (run by celery beat)."""
+    return requeue_stranded(process_observation)
 
 
 @shared_task(name="robot.purge_recordings")
