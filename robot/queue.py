@@ -10,7 +10,9 @@ Only this module knows the mode; the task code is the same under a real worker.
 import asyncio
 import logging
 import os
-from concurrent.futures import ThreadPoolExecutor
+import queue
+import threading
+from concurrent.futures import Executor, Future
 
 from channels.db import DatabaseSyncToAsync
 from django.conf import settings
@@ -18,7 +20,44 @@ from django.db import transaction
 
 logger = logging.getLogger(__name__)
 
-_task_thread = ThreadPoolExecutor(max_workers=1, thread_name_prefix="rna-task")
+
+class TaskThread(Executor):
+    """One thread that runs what is submitted to it, in order, like a worker with concurrency 1.
+
+    A daemon, unlike ThreadPoolExecutor's threads: a task that finishes while the server shuts
+    down waits for the server's event loop to announce its decision, and that loop has stopped,
+    so a thread the interpreter joins at exit would hold the server open for ever (Ctrl-C on
+    ``make demo``). What the task committed stays committed; an observation it had not decided
+    yet is still waiting, and the next server's sweep reads it (robot.recovery).
+    """
+
+    def __init__(self, name: str = "rna-task"):
+        self._name = name
+        self._calls: queue.SimpleQueue = queue.SimpleQueue()
+        self._thread: threading.Thread | None = None
+        self._starting = threading.Lock()
+
+    def submit(self, fn, /, *args, **kwargs) -> Future:
+        future = Future()
+        self._calls.put((future, fn, args, kwargs))
+        with self._starting:
+            if self._thread is None:
+                self._thread = threading.Thread(target=self._run, name=self._name, daemon=True)
+                self._thread.start()
+        return future
+
+    def _run(self) -> None:
+        while True:
+            future, fn, args, kwargs = self._calls.get()
+            if not future.set_running_or_notify_cancel():
+                continue
+            try:
+                future.set_result(fn(*args, **kwargs))
+            except BaseException as error:  # handed to whoever awaits the future
+                future.set_exception(error)
+
+
+_task_thread = TaskThread()
 _server_loop: asyncio.AbstractEventLoop | None = None
 # The loop keeps only weak references to its tasks; these keep running tasks alive.
 _running: set[asyncio.Task] = set()
@@ -27,7 +66,7 @@ _running: set[asyncio.Task] = set()
 def _new_task_thread_after_fork() -> None:
     # A forked server process inherits the executor but not its thread.
     global _task_thread
-    _task_thread = ThreadPoolExecutor(max_workers=1, thread_name_prefix="rna-task")
+    _task_thread = TaskThread()
 
 
 os.register_at_fork(after_in_child=_new_task_thread_after_fork)

@@ -1,8 +1,12 @@
 """Tasks start only after their records are committed, and in-process they leave the server free."""
 
 import asyncio
+import os
+import subprocess
+import sys
 import threading
 import time
+from pathlib import Path
 
 import pytest
 from celery import shared_task
@@ -91,3 +95,24 @@ def test_with_workers_the_task_goes_to_the_broker(settings, monkeypatch):
         assert sent == []
     assert sent == [("to-a-worker",)]
     assert ran == []
+
+
+def test_a_server_stopping_while_a_task_waits_for_its_loop_exits_at_once():
+    # A task that finishes as the server stops waits for the stopped loop to announce its
+    # decision; the task thread must not hold the process open (Ctrl-C on make demo).
+    script = (
+        "import threading, sys; from robot import queue; "
+        "queue._task_thread.submit(threading.Event().wait); "
+        "print('stopping'); sys.exit(0)"
+    )
+    started = time.monotonic()
+    done = subprocess.run(
+        [sys.executable, "-c", script],
+        cwd=Path(__file__).resolve().parent.parent,
+        env={**os.environ, "DJANGO_SETTINGS_MODULE": "rna_site.settings"},
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert (done.returncode, done.stdout.strip()) == (0, "stopping"), done.stderr
+    assert time.monotonic() - started < 30
