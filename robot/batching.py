@@ -85,19 +85,24 @@ def _decide_companion(observation_id: int, perceived) -> None:
 def reading_together(observation_id: int, batch_size: int):
     """Hold the observation and up to ``batch_size - 1`` others to read and decide; yields
     their ids, ``observation_id`` first."""
+    observation = Observation.objects.filter(pk=observation_id).values("robot_id", "ts").first()
+    if observation is None:
+        yield [observation_id]
+        return
+    robot_id, ts = observation["robot_id"], observation["ts"]
     if not connection.features.has_select_for_update_skip_locked:
-        yield [observation_id, *_next_frames_of_other_robots(observation_id, batch_size - 1)]
+        yield [observation_id, *_next_frames_of_other_robots(robot_id, batch_size - 1)]
         return
     with transaction.atomic():
         if not _claim(observation_id):
             raise BeingRead(f"observation {observation_id} is being read by another worker")
-        _wait_for_earlier_frames(observation_id)
+        _wait_for_earlier_frames(robot_id, ts)
         with reading(observation_id):
-            yield [observation_id, *_next_frames_of_other_robots(observation_id, batch_size - 1)]
+            yield [observation_id, *_next_frames_of_other_robots(robot_id, batch_size - 1)]
 
 
-def _wait_for_earlier_frames(observation_id: int) -> None:
-    """Wait while another worker reads an earlier frame of the same robot.
+def _wait_for_earlier_frames(robot_id: int, ts) -> None:
+    """Wait while another worker reads a frame of the robot from before ``ts``.
 
     A worker passes quickly over the frames another one batched (their tasks are retried),
     and can then take the robot's next frame while its earlier one is still being read:
@@ -105,29 +110,16 @@ def _wait_for_earlier_frames(observation_id: int) -> None:
     locks are released when the other batch commits. A worker only ever waits for an older
     frame of its own frame's robot, so no two workers can wait for each other in a circle.
     """
-    observation = Observation.objects.filter(pk=observation_id).values("robot_id", "ts").first()
-    if observation is None:
-        return
     list(
         Observation.objects.select_for_update()
-        .filter(
-            robot_id=observation["robot_id"],
-            status=Observation.Status.PENDING,
-            ts__lt=observation["ts"],
-        )
+        .filter(robot_id=robot_id, status=Observation.Status.PENDING, ts__lt=ts)
         .values_list("pk")
     )
 
 
-def _next_frames_of_other_robots(observation_id: int, limit: int) -> list[int]:
+def _next_frames_of_other_robots(robot_id: int, limit: int) -> list[int]:
     """Each other robot's next waiting frame, oldest first, that no other worker is reading."""
     if limit < 1:
-        return []
-    robot_id, status = (
-        Observation.objects.filter(pk=observation_id).values_list("robot_id", "status").first()
-    ) or (None, None)
-    if status != Observation.Status.PENDING:
-        # Nothing to read (shed, or decided in another's batch), so nothing to read it with.
         return []
     next_of_its_robot = (
         Observation.objects.filter(robot_id=OuterRef("robot_id"), status=Observation.Status.PENDING)

@@ -118,7 +118,7 @@ def perceive_together(observation_ids: list[int]) -> dict[int, Perceived]:
     The observations are of different visits (robot.batching): their faces go through the
     expression network in one batch.
     """
-    observations = (
+    observations = list(
         Observation.objects.select_related("session", "visit__patient")
         .filter(pk__in=observation_ids, status=Observation.Status.PENDING)
         .order_by("ts", "pk")
