@@ -33,10 +33,6 @@ def wards_of(user):
     return Ward.objects.filter(memberships__user=user)
 
 
-def ward_ids_of(user) -> set[int]:
-    return set(wards_of(user).values_list("pk", flat=True))
-
-
 def may_see_ward(user, ward_id: int) -> bool:
     return wards_of(user).filter(pk=ward_id).exists()
 

@@ -19,7 +19,7 @@ from dashboard.models import Alert, WardMembership
 from robot import events
 from robot.cognition.learning import learn_from_feedback
 from robot.models import Decision, Ward
-from robot.queue import enqueue_later
+from robot.task_queue import enqueue_later
 
 # High: the rules themselves call clearly (a distressed face); medium: the call comes from a
 # state that persisted (a silent patient looking down), which the rules alone leave at 0.5.

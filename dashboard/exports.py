@@ -14,9 +14,9 @@ from django.utils import timezone
 from fhir.resources.bundle import Bundle
 
 from dashboard.models import Alert, Survey
-from robot.cognition.fusion import EMOTIONS
 from robot.events import mood_of
 from robot.models import Decision
+from robot.vocabulary import EMOTIONS
 
 OBSERVATION_CATEGORY = "http://terminology.hl7.org/CodeSystem/observation-category"
 UCUM = "http://unitsofmeasure.org"

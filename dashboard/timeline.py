@@ -9,6 +9,7 @@ import datetime
 from django.urls import reverse
 from django.utils import timezone
 
+from robot.cognition.explain import explain
 from robot.events import decision_summary
 from robot.models import Decision, Observation
 
@@ -62,6 +63,6 @@ def moment(patient, at: datetime.datetime) -> dict:
             "expression": decision.expression,
             "call": decision.appraisal.get("call"),
             "call_raised": decision.call_raised,
-            "explanation": decision.explain(),
+            "explanation": explain(decision),
         },
     }

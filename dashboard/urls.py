@@ -2,7 +2,7 @@ from django.urls import include, path
 from django.views.generic import RedirectView
 
 from dashboard import views
-from dashboard.model_views import model_activate, model_detail, model_list
+from dashboard.model_quality import model_activate, model_detail, model_list
 
 urlpatterns = [
     path("", RedirectView.as_view(pattern_name="dashboard-wards"), name="dashboard-home"),

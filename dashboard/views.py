@@ -19,7 +19,7 @@ from dashboard.exports import fhir_bundle, safe_cell, write_alerts, write_decisi
 from dashboard.forms import PatientForm, SurveyForm
 from dashboard.models import Alert, Survey
 from dashboard.timeline import moment, timeline
-from robot import commands
+from robot.link import commands
 from robot.models import Decision, Observation, RobotSession, Visit
 
 

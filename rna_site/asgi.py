@@ -13,8 +13,8 @@ from channels.routing import ProtocolTypeRouter, URLRouter  # noqa: E402
 from channels.security.websocket import AllowedHostsOriginValidator  # noqa: E402
 
 from dashboard.routing import websocket_urlpatterns as browser_sockets  # noqa: E402
-from robot.consumers import RobotConsumer  # noqa: E402
-from robot.queue import ServerLoopMiddleware  # noqa: E402
+from robot.link.consumer import RobotConsumer  # noqa: E402
+from robot.task_queue import ServerLoopMiddleware  # noqa: E402
 
 ROBOT_SOCKET = "/ws/robot/"
 

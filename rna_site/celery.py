@@ -1,8 +1,9 @@
-"""The Celery application: workers run perception, cognition and the rest.
+"""The Celery application: workers read and decide the robots' observations, and the rest.
 
-Queues: ``perception`` (face, voice and head models; give it GPU hosts), ``cognition``
-(fuzzy inference and appraisal) and ``default`` (everything else). A task is routed by
-its explicit name, so a worker started with ``-Q perception`` takes perception alone.
+Queues: ``perception`` (each observation is perceived and decided there, in one step: the face,
+voice and head models, then the fuzzy knowledge base and the appraisal; give it GPU hosts) and
+``default`` (escalations, replays, sweeps). A task is routed by its explicit name, so a worker
+started with ``-Q perception`` takes the observations alone.
 """
 
 import os
@@ -12,11 +13,8 @@ from kombu import Queue
 
 os.environ.setdefault("DJANGO_SETTINGS_MODULE", "rna_site.settings")
 
-QUEUES = ("perception", "cognition", "default")
-TASK_ROUTES = {
-    "robot.perception.*": {"queue": "perception"},
-    "robot.cognition.*": {"queue": "cognition"},
-}
+QUEUES = ("perception", "default")
+TASK_ROUTES = {"robot.perception.*": {"queue": "perception"}}
 
 
 def create_app(name: str = "rna") -> Celery:

@@ -224,7 +224,7 @@ if REDIS_URL:
 else:
     CACHES = {"default": {"BACKEND": "django.core.cache.backends.locmem.LocMemCache"}}
 
-# Robot link (robot/PROTOCOL.md).
+# Robot link (robot/link/PROTOCOL.md).
 ROBOT_MAX_FRAME_BYTES = env_int("RNA_MAX_FRAME_BYTES", 512 * 1024, minimum=1024)
 ROBOT_MAX_MESSAGE_BYTES = env_int("RNA_MAX_MESSAGE_BYTES", 256 * 1024, minimum=1024)
 ROBOT_HELLO_TIMEOUT_S = env_int("RNA_HELLO_TIMEOUT_S", 10, minimum=1)
@@ -241,7 +241,7 @@ FHIR_HOSPITAL_ID_SYSTEM = env_str("RNA_FHIR_HOSPITAL_ID_SYSTEM", "urn:rna:hospit
 ROBOT_MIC_CALIBRATION_DB = env_int("RNA_MIC_CALIBRATION_DB", 90, minimum=0)
 
 # In-process tasks run on a thread of their own that the server's event loop awaits
-# (robot.queue), never on the loop itself and never on the thread shared with consumers.
+# (robot.task_queue), never on the loop itself and never on the thread shared with consumers.
 TASKS_IN_PROCESS = env_bool("RNA_TASKS_IN_PROCESS", not REDIS_URL)
 if TASKS_IN_PROCESS and not REDIS_URL:
     CELERY_BROKER_URL = "memory://"

@@ -1,7 +1,8 @@
 from django import forms
 from django.contrib import admin, messages
 
-from robot.cognition.knowledge import activate_version, compile_rule_base
+from robot.cognition.explain import explain
+from robot.knowledge.rule_bases import activate_version, compile_rule_base
 from robot.models import (
     Decision,
     KnowledgeFact,
@@ -157,4 +158,4 @@ class DecisionAdmin(ReadOnlyAdmin):
 
     @admin.display(description="Explanation")
     def explanation(self, obj):
-        return "\n".join(obj.explain())
+        return "\n".join(explain(obj))

@@ -32,7 +32,7 @@ from django.conf import settings
 from django.db import DatabaseError, connection, transaction
 from django.db.models import OuterRef, Subquery
 
-from robot.approach import guide
+from robot.behaviour.approach import guide
 from robot.models import Decision, Observation
 from robot.perception.worker import perceive_together
 from robot.shedding import decide_unless_shed, reading

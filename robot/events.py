@@ -9,7 +9,8 @@ from asgiref.sync import async_to_sync
 from channels.layers import get_channel_layer
 from django.dispatch import Signal
 
-from robot.cognition.fusion import MODALITY_RELIABILITY, negative_share
+from robot.perception.fusion import negative_share
+from robot.vocabulary import MODALITIES
 
 
 def ward_group(ward_id: int) -> str:
@@ -75,7 +76,7 @@ def decision_summary(decision) -> dict:
         # Each modality's own reading, for the timeline's per-modality curves.
         "negative": {
             modality: negative_share(decision.observation.emotions.get(modality))
-            for modality in MODALITY_RELIABILITY
+            for modality in MODALITIES
         },
     }
 

@@ -2,7 +2,6 @@
 
 import datetime
 import hashlib
-import hmac
 import secrets
 
 from django.conf import settings
@@ -11,8 +10,7 @@ from django.db import models
 from django.urls import reverse
 from django.utils import timezone
 
-from robot.cognition.explain import explain
-from robot.cognition.weights import Weights, WeightsError
+from robot.cognition.cognitive_appraisal import Weights, WeightsError
 
 TOKEN_PREFIX = "rna_"
 
@@ -78,11 +76,6 @@ class Robot(models.Model):
         self.token_hint = ""
         self.token_issued_at = None
         self.save(update_fields=["token_hash", "token_hint", "token_issued_at"])
-
-    def token_matches(self, raw_token: str) -> bool:
-        return bool(self.token_hash) and hmac.compare_digest(
-            self.token_hash, _hash_token(raw_token)
-        )
 
     @classmethod
     def authenticate(cls, raw_token: str) -> "Robot | None":
@@ -452,9 +445,6 @@ class Decision(models.Model):
 
     def __str__(self) -> str:
         return f"decision {self.pk} for {self.patient.full_name} at {self.ts:%H:%M:%S}"
-
-    def explain(self) -> list[str]:
-        return explain(self)
 
 
 class PerceptionModel(models.Model):

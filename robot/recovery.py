@@ -19,7 +19,7 @@ import logging
 from django.utils import timezone
 
 from robot.models import Observation
-from robot.queue import enqueue
+from robot.task_queue import enqueue
 
 logger = logging.getLogger(__name__)
 

@@ -8,7 +8,7 @@ from django.db import DatabaseError
 from django.utils import timezone
 
 from robot.batching import BeingRead, read_and_decide
-from robot.recording import purge_expired
+from robot.behaviour.recording import purge_expired
 from robot.recovery import requeue_stranded
 
 logger = logging.getLogger(__name__)

@@ -20,8 +20,10 @@ from rna_site.settings import redis_channel_layers
 from robot.models import Patient, Robot, Ward
 
 # Flushed around tests: never a database anything else keeps data in. Two runs side by side
-# (two checkouts on one machine) give each its own.
-TEST_REDIS_DB = int(os.environ.get("RNA_TEST_REDIS_DB", "15"))
+# (two checkouts on one machine) give each its own, and each pytest-xdist worker takes the next
+# one down (15, 14, ...), as it takes a PostgreSQL test database of its own.
+_XDIST_WORKER = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw") or 0)
+TEST_REDIS_DB = int(os.environ.get("RNA_TEST_REDIS_DB", "15")) - _XDIST_WORKER
 PASSWORD = "correct-horse-battery-staple"
 
 
@@ -137,7 +139,7 @@ def patient(ward, robot):
 @pytest.fixture
 def baseline(db):
     """The research's rule base, active (as the first migration leaves it)."""
-    from robot.cognition.knowledge import ensure_baseline
+    from robot.knowledge.rule_bases import ensure_baseline
     from robot.models import RuleBaseVersion
 
     ensure_baseline()

@@ -33,7 +33,7 @@ def a_ward_with_a_robot_and_its_patient(number: int, **patient_fields):
     Returns (robot, its token, the patient).
     """
     from dashboard.roles import sync_roles
-    from robot.cognition.knowledge import ensure_baseline
+    from robot.knowledge.rule_bases import ensure_baseline
     from robot.models import Patient, Robot, Ward
 
     sync_roles()

@@ -148,13 +148,13 @@ async def test_in_process_the_escalation_timer_fires_and_the_ward_hears_it(setti
 
     from channels.db import database_sync_to_async
 
-    from robot import queue
+    from robot import task_queue
 
     settings.TASKS_IN_PROCESS = True
     settings.ALERT_ESCALATE_AFTER_S = 0.3
     here = await browser_socket(f"/ws/wards/{visit.patient.ward_id}/", nurse)
     assert (await here.connect())[0]
-    queue.bind_server_loop(asyncio.get_running_loop())
+    task_queue.bind_server_loop(asyncio.get_running_loop())
     await database_sync_to_async(distress)(visit)
     kinds = []
     while not await here.receive_nothing(timeout=1.0):
@@ -163,4 +163,4 @@ async def test_in_process_the_escalation_timer_fires_and_the_ward_hears_it(setti
     alert = await database_sync_to_async(Alert.objects.get)()
     assert alert.escalated_at is not None
     await here.disconnect()
-    queue.bind_server_loop(None)
+    task_queue.bind_server_loop(None)

@@ -2,9 +2,9 @@
 
 import pytest
 
-from robot.approach import distance_cm, steer
+from robot.behaviour.approach import distance_cm, steer
 from robot.perception.faces import decode_jpeg, largest_face
-from robot.simulator import FaceCamera
+from robot.tooling.simulator import FaceCamera
 
 
 def test_the_distance_follows_the_faces_width_through_the_lens():

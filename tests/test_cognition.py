@@ -2,6 +2,7 @@
 
 import pytest
 
+from robot.cognition.explain import explain
 from robot.cognition.pipeline import decide
 from robot.models import Decision, Observation
 from tests.cognition import observe, stream
@@ -113,7 +114,7 @@ def test_unmeasured_inputs_take_their_resting_value_and_say_so(visit):
     decision = decide(observe(visit, 0, sound=None, head=None).pk)
     assert decision.inputs["missing"] == ["sound", "head"]
     assert decision.inputs["values"]["sound"] == 60.0
-    assert "not measured, resting value used: sound, head" in decision.explain()[0]
+    assert "not measured, resting value used: sound, head" in explain(decision)[0]
 
 
 def test_no_emotion_reading_at_all_is_not_a_calm_patient(visit):
@@ -144,7 +145,7 @@ def test_a_corrupt_emotion_estimate_is_ignored_and_the_decision_still_made(visit
 
 def test_the_explanation_names_the_rules_that_fired(visit):
     decision = decide(observe(visit, 0, face="distressed", sound=40.0, head=25.0).pk)
-    text = "\n".join(decision.explain())
+    text = "\n".join(explain(decision))
     assert "Rule 1 fired at 1.00: IF emotion IS negative THEN nurse_call IS yes" in text
     assert "Rule 7 fired at 1.00: IF head IS low THEN nurse_call IS yes, record IS yes" in text
     assert "Rule 3 fired" not in text
@@ -165,7 +166,7 @@ def test_every_decision_records_its_inputs_weights_versions_and_timings(visit, b
 
 
 def test_experts_rules_can_read_the_users_action_and_the_rooms_facts(visit, expert):
-    from robot.cognition.knowledge import BASELINE_FILE, save_version
+    from robot.knowledge.rule_bases import BASELINE_FILE, save_version
 
     extended = (
         BASELINE_FILE.read_text()

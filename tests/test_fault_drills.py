@@ -27,11 +27,12 @@ from django.utils import timezone
 from dashboard.models import Alert
 from rna_site.celery import app as rna_app
 from rna_site.celery import create_app
-from robot import bench, commands
 from robot.events import ward_group
+from robot.link import commands
 from robot.models import AppraisalState, Decision, Observation, Robot, RobotCommand, RobotSession
-from robot.scenarios import SCENARIOS
-from robot.simulator import SimulatedRobot
+from robot.tooling import bench_pipeline
+from robot.tooling.scenarios import SCENARIOS
+from robot.tooling.simulator import SimulatedRobot
 from tests.cognition import observe, stream
 from tests.workers import WORKER_DATABASE_CLIENT, database_url_for_workers, worker_process
 
@@ -260,7 +261,7 @@ def private_redis(tmp_path):
         if os.environ.get("RNA_REQUIRE_SERVICES") == "1":
             pytest.fail("redis-server is not installed; RNA_REQUIRE_SERVICES=1")
         pytest.skip("redis-server is not installed")
-    port = bench.free_port()
+    port = bench_pipeline.free_port()
     command = [binary, "--port", str(port), "--bind", "127.0.0.1", "--save", "", "--appendonly"]
     command += ["no", "--dir", str(tmp_path)]
     log = open(tmp_path / "redis.log", "ab")  # noqa: SIM115 (closed below)
@@ -297,9 +298,9 @@ def _answers(client) -> bool:
 def test_after_a_redis_restart_robots_and_dashboards_reconnect_and_nothing_recorded_is_lost(
     private_redis, tmp_path
 ):
-    stack = bench.start_stack(tmp_path, database_url_for_workers(), private_redis.url, 1)
+    stack = bench_pipeline.start_stack(tmp_path, database_url_for_workers(), private_redis.url, 1)
     try:
-        ward_id, fleet, cookie = bench.prepare_ward(1)
+        ward_id, fleet, cookie = bench_pipeline.prepare_ward(1)
         restarted = {}
 
         def restart_redis_while_streaming():
@@ -311,11 +312,11 @@ def test_after_a_redis_restart_robots_and_dashboards_reconnect_and_nothing_recor
         restarter = threading.Thread(target=restart_redis_while_streaming)
         restarter.start()
         # Distressed for 8 s (a call), happy for 12 s, distressed again (a call after the restart).
-        raw = bench.run_once(stack, ward_id, fleet, cookie, fps=5, seconds=28, drain_s=60)
+        raw = bench_pipeline.run_once(stack, ward_id, fleet, cookie, fps=5, seconds=28, drain_s=60)
         restarter.join()
     finally:
         stack.stop()
-    report = bench.analyse(raw, fleet)
+    report = bench_pipeline.analyse(raw, fleet)
     counts = report["counts"]
     after = [(at, m["kind"]) for at, m in raw.ward_messages if at > restarted["at"]]
 
@@ -387,9 +388,9 @@ async def _until_async(condition, what: str, timeout: float = DEADLINE_S):
 def test_a_robot_whose_link_drops_stops_by_its_deadman_and_the_ward_shows_it_offline(
     redis_channel_layer, tmp_path
 ):
-    stack = bench.start_stack(tmp_path, database_url_for_workers(), redis_channel_layer, 1)
+    stack = bench_pipeline.start_stack(tmp_path, database_url_for_workers(), redis_channel_layer, 1)
     try:
-        ward_id, (robot, *_), cookie = bench.prepare_ward(1)
+        ward_id, (robot, *_), cookie = bench_pipeline.prepare_ward(1)
         asyncio.run(_drive_then_drop(stack, ward_id, robot, cookie))
     finally:
         stack.stop()

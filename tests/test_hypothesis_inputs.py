@@ -14,8 +14,14 @@ from hypothesis import strategies as st
 from fkbs.errors import FKBSError
 from fkbs.fcl import loads_fcl
 from fkbs.fis import loads_fis
-from robot.cognition.fusion import ModalityEstimate, PerceptionError
-from robot.protocol import ROBOT_MESSAGES, Envelope, ProtocolError, check_jpeg, parse_robot_message
+from robot.link.protocol import (
+    ROBOT_MESSAGES,
+    Envelope,
+    ProtocolError,
+    check_jpeg,
+    parse_robot_message,
+)
+from robot.perception.fusion import ModalityEstimate, PerceptionError
 
 RULES = Path(__file__).resolve().parent.parent / "rules"
 BASELINE_FCL = (RULES / "rna_baseline.fcl").read_text()

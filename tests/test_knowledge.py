@@ -4,14 +4,14 @@ import pytest
 from django.core.exceptions import ValidationError
 from django.db import IntegrityError, transaction
 
-from robot.cognition.knowledge import (
+from robot.cognition.pipeline import decide
+from robot.knowledge.rule_bases import (
     BASELINE_FILE,
     activate_version,
     active_rule_base,
     ensure_baseline,
     save_version,
 )
-from robot.cognition.pipeline import decide
 from robot.models import RuleBaseVersion
 from tests.cognition import observe
 

@@ -14,7 +14,7 @@ from dashboard.roles import EXPERT, assign_role, sync_roles
 from robot.models import PerceptionModel
 from robot.perception import voice
 from robot.perception.registry import active_speech_model, dump_network, register
-from robot.perception.training import Evaluation
+from robot.tooling.training import Evaluation
 from tests.browser import expect, start_chromium, stop_chromium
 from tests.live import LiveServerTestCase
 

@@ -12,9 +12,10 @@ from django.utils import timezone
 
 from dashboard.models import WardMembership
 from dashboard.roles import NURSE, assign_role
+from robot.cognition.explain import explain
 from robot.cognition.pipeline import decide
 from robot.models import Observation, Visit, Ward
-from robot.simulator import FaceCamera
+from robot.tooling.simulator import FaceCamera
 from tests.browser import expect, start_chromium, stop_chromium
 from tests.cognition import FACES
 from tests.live import LiveServerTestCase, a_ward_with_a_robot_and_its_patient
@@ -65,9 +66,8 @@ def test_a_moment_shows_the_nearest_frame_and_the_decision_made_from_it(
     assert moment["observation"] == frames[3]
     assert moment["frame"] == reverse("dashboard-frame", args=[frames[3]])
     assert moment["recording"].endswith(f"?at={frames[3]}")
-    assert (
-        moment["decision"]["explanation"]
-        == Observation.objects.get(pk=frames[3]).decision.explain()
+    assert moment["decision"]["explanation"] == explain(
+        Observation.objects.get(pk=frames[3]).decision
     )
     later = _moment(client, visit.patient, "2026-12-01T09:00:08.6Z").json()
     assert later["observation"] == frames[9] and later["decision"]["call"] is not None

@@ -6,7 +6,7 @@ import pytest
 from channels.db import database_sync_to_async
 from django.db import connection
 
-from robot import events, queue
+from robot import events, task_queue
 from robot.models import Decision, Observation
 from robot.tasks import process_observation
 from tests.cognition import observe
@@ -46,14 +46,14 @@ def test_the_decision_is_announced_inside_its_transaction(visit):
 @pytest.mark.django_db(transaction=True)
 async def test_in_process_a_stored_observation_reaches_the_ward_socket(settings, visit, nurse):
     settings.TASKS_IN_PROCESS = True
-    queue.bind_server_loop(asyncio.get_running_loop())
+    task_queue.bind_server_loop(asyncio.get_running_loop())
     socket = await browser_socket(f"/ws/wards/{visit.patient.ward_id}/", nurse)
     assert (await socket.connect())[0]
 
     @database_sync_to_async
     def store_and_enqueue():
         observation = observe(visit, 0, face="distressed")
-        queue.enqueue(process_observation, observation.pk)
+        task_queue.enqueue(process_observation, observation.pk)
         return observation
 
     observation = await store_and_enqueue()
@@ -64,7 +64,7 @@ async def test_in_process_a_stored_observation_reaches_the_ward_socket(settings,
     count = database_sync_to_async(Decision.objects.filter(observation=observation).count)
     assert await count() == 1
     await socket.disconnect()
-    queue.bind_server_loop(None)
+    task_queue.bind_server_loop(None)
 
 
 @pytest.mark.services

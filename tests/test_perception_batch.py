@@ -16,8 +16,8 @@ from robot.batching import BeingRead, read_and_decide, reading_together
 from robot.models import Decision, Observation, Patient, Robot, Visit
 from robot.perception.registry import active_expression_model
 from robot.perception.worker import Frame, perceive_frame, perceive_frames
-from robot.simulator import FaceCamera
 from robot.tasks import process_observation
+from robot.tooling.simulator import FaceCamera
 from tests.cognition import observe
 
 pytestmark = pytest.mark.django_db

@@ -5,10 +5,10 @@ import datetime
 import pytest
 from django.core.files.base import ContentFile
 
-from robot.cognition.knowledge import BASELINE_FILE, save_version
+from robot.knowledge.rule_bases import BASELINE_FILE, save_version
 from robot.perception import activity, environment
-from robot.simulator import FaceCamera
 from robot.tasks import process_observation
+from robot.tooling.simulator import FaceCamera
 from tests.cognition import observe
 
 CAMERA = FaceCamera()

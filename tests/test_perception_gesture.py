@@ -11,13 +11,13 @@ from django.core.files.base import ContentFile
 from django.core.management import CommandError, call_command
 from skimage import data as sample_images
 
-from robot.cognition.fusion import ModalityEstimate, fuse
 from robot.models import PerceptionModel
 from robot.perception import gesture, head
 from robot.perception.faces import largest_face
+from robot.perception.fusion import ModalityEstimate, fuse
 from robot.perception.registry import active_gesture_model
-from robot.simulator import FaceCamera
 from robot.tasks import process_observation
+from robot.tooling.simulator import FaceCamera
 from tests.cognition import observe
 
 FPS = 10

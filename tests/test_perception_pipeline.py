@@ -7,8 +7,8 @@ from skimage import data as sample_images
 
 from robot.models import Observation
 from robot.perception.identity import enrol
-from robot.simulator import FaceCamera
 from robot.tasks import process_observation
+from robot.tooling.simulator import FaceCamera
 from tests.cognition import FACES, observe
 
 pytestmark = pytest.mark.django_db

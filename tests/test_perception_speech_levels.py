@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 from django.conf import settings
 
-from robot.cognition.knowledge import active_rule_base
+from robot.knowledge.rule_bases import active_rule_base
+from robot.link.protocol import Pcm
 from robot.perception import voice
-from robot.protocol import Pcm
 
 SENTENCE = "The patient says she feels a little better this morning."
 

@@ -11,7 +11,7 @@ from skimage import data as sample_images
 
 from robot.models import PerceptionModel
 from robot.perception.registry import active_expression_model, deactivate
-from robot.perception.training import Evaluation
+from robot.tooling.training import Evaluation
 
 pytestmark = pytest.mark.django_db
 

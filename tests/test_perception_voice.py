@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 from django.core.management import call_command
 
-from robot.cognition.fusion import ModalityEstimate, fuse
-from robot.cognition.knowledge import active_rule_base
+from robot.knowledge.rule_bases import active_rule_base
+from robot.link.protocol import Pcm
 from robot.models import PerceptionModel
 from robot.perception import voice
+from robot.perception.fusion import ModalityEstimate, fuse
 from robot.perception.registry import active_speech_model
-from robot.protocol import Pcm, ProtocolError
 
 RATE = 16000
 CALIBRATION_DB = 90.0
@@ -62,7 +62,7 @@ def test_the_level_of_a_pcm_chunk_is_the_level_of_its_samples():
         voice.level_db(tone, CALIBRATION_DB), abs=0.01
     )
     assert voice.pcm_level_db(as_pcm(np.zeros(800)), CALIBRATION_DB) == 0.0
-    with pytest.raises(ProtocolError, match="not 16-bit"):
+    with pytest.raises(voice.PcmError, match="not 16-bit"):
         voice.pcm_level_db(Pcm(rate=RATE, samples=base64.b64encode(b"abc").decode()), 90)
 
 

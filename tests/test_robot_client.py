@@ -16,7 +16,7 @@ from channels.db import database_sync_to_async
 from django.conf import settings
 from django.urls import reverse
 
-from robot import commands
+from robot.link import commands
 from robot.models import Decision, Observation, Robot, RobotCommand
 from tests.browser import expect, start_chromium, stop_chromium
 from tests.live import (
@@ -158,7 +158,7 @@ class BrowserRobotClient(LiveServerTestCase):
         self.page.get_by_role("button", name="Connect").click()
 
     def issue(self, name: str, args: dict, hold_s: float | None = None) -> RobotCommand:
-        """``robot.commands.issue`` run inside the live server, as an operator's view would."""
+        """``robot.link.commands.issue`` run inside the live server, as an operator's view would."""
         pk = self._server_process.call(issue_command, self.robot.pk, name, args, hold_s)
         return RobotCommand.objects.get(pk=pk)
 

@@ -7,8 +7,8 @@ import pytest
 from channels.db import database_sync_to_async
 from django.utils import timezone
 
-from robot import commands
-from robot.consumers import _failure_delay
+from robot.link import commands
+from robot.link.consumer import _failure_delay
 from robot.models import Observation, Robot, RobotCommand, RobotSession
 from tests.robots import RobotSocket, jpeg_of_a_face
 from tests.sockets import browser_socket
@@ -95,6 +95,11 @@ async def test_messages_before_hello_are_refused_and_the_socket_stays_open(robot
         ({"binary": b"\xff\xd8 not a frame at all"}, "unexpected_binary", None),
         ({"op": "ack", "command": "nope"}, "unknown_command", "command"),
         ({"op": "visit", "action": "start", "patient": "MRN-0000"}, "unknown_patient", "patient"),
+        (
+            {"op": "observation", "pcm": {"rate": 16000, "samples": "not base64!"}},
+            "bad_message",
+            "pcm.samples",
+        ),
     ],
 )
 async def test_a_bad_message_gets_an_error_naming_the_field_and_nothing_valid_is_lost(

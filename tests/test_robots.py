@@ -15,14 +15,12 @@ def test_a_new_token_authenticates_its_robot_and_is_kept_only_as_a_hash(robot):
     assert token not in (robot.token_hash, robot.token_hint)
     assert robot.token_hint == token[:8]
     assert Robot.authenticate(token) == robot
-    assert robot.token_matches(token)
 
 
 def test_a_revoked_token_no_longer_authenticates(robot):
     token = robot.issue_token()
     robot.revoke_token()
     assert Robot.authenticate(token) is None
-    assert not robot.token_matches(token)
 
 
 def test_a_new_token_replaces_the_old_one(robot):
@@ -89,7 +87,7 @@ def test_the_admin_action_issues_a_token(client, admin, robot):
 def test_operators_see_whether_a_robot_is_online_and_its_unacknowledged_commands(
     client, nurse, robot
 ):
-    from robot import commands
+    from robot.link import commands
     from robot.models import RobotSession
 
     RobotSession.objects.create(robot=robot, key="a" * 32)

@@ -40,11 +40,11 @@ def test_a_worker_answers_a_task_sent_through_real_redis(celery_on_redis):
     assert answer["at"]
 
 
-def test_perception_and_cognition_tasks_are_routed_to_their_own_queues():
+def test_observations_go_to_the_perception_queue_and_the_rest_to_default():
     app = create_app("rna-routes")
     route = app.amqp.router.route
-    assert route({}, "robot.perception.analyse_frame")["queue"].name == "perception"
-    assert route({}, "robot.cognition.decide")["queue"].name == "cognition"
+    assert route({}, "robot.perception.process_observation")["queue"].name == "perception"
+    assert route({}, "dashboard.escalate_alert")["queue"].name == "default"
     assert route({}, "robot.ping")["queue"].name == "default"
 
 

@@ -7,10 +7,11 @@ import pytest
 from django.db import close_old_connections, connection
 
 from dashboard.models import Alert
-from robot import events, link, shedding
+from robot import events, shedding
+from robot.link import intake
+from robot.link.protocol import parse_robot_message
 from robot.models import Decision, Observation, Patient, Robot, RobotSession, Visit
 from robot.perception.worker import perceive
-from robot.protocol import parse_robot_message
 from robot.tasks import process_observation
 from tests.cognition import stream
 from tests.robots import jpeg_of_a_face
@@ -37,7 +38,7 @@ def send_frames(visit, count: int, first_seq: int = 1, start: float = 1.8e9):
     """Store ``count`` frames of the visit's robot, a fifth of a second apart, none yet read."""
     session = RobotSession.objects.filter(robot=visit.robot).first() or session_of(visit.robot)
     return [
-        link.store_observation(
+        intake.store_observation(
             visit.robot, session, visit, frame_message(seq, start + seq / 5), jpeg_of_a_face()
         )
         for seq in range(first_seq, first_seq + count)

@@ -7,10 +7,10 @@ import time
 import pytest
 from django.conf import settings
 
-from robot import commands
+from robot.link import commands
 from robot.models import Decision, Observation, RobotCommand
-from robot.scenarios import DISTRESSED, SCENARIOS, Phase, Scenario
-from robot.simulator import SimulatedBase, SimulatedRobot
+from robot.tooling.scenarios import DISTRESSED, SCENARIOS, Phase, Scenario
+from robot.tooling.simulator import SimulatedBase, SimulatedRobot
 from tests.live import LiveServerTestCase, a_ward_with_a_robot_and_its_patient
 from tests.workers import real_worker
 

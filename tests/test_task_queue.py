@@ -13,7 +13,7 @@ from celery import shared_task
 from channels.db import database_sync_to_async
 from django.db import transaction
 
-from robot import queue
+from robot import task_queue
 
 pytestmark = pytest.mark.django_db(transaction=True)
 
@@ -31,19 +31,19 @@ def in_process(settings):
     settings.TASKS_IN_PROCESS = True
     ran.clear()
     yield
-    queue.bind_server_loop(None)
+    task_queue.bind_server_loop(None)
 
 
 def test_without_a_server_a_task_runs_at_once_after_commit():
     with transaction.atomic():
-        queue.enqueue(remember, "admitted")
+        task_queue.enqueue(remember, "admitted")
         assert ran == []
     assert [label for label, _ in ran] == ["admitted"]
 
 
 def test_a_rolled_back_transaction_starts_no_task():
     with pytest.raises(RuntimeError), transaction.atomic():
-        queue.enqueue(remember, "never")
+        task_queue.enqueue(remember, "never")
         raise RuntimeError("the observation could not be stored")
     assert ran == []
 
@@ -60,13 +60,13 @@ async def _loop_lag_while(condition, period=0.01) -> float:
 
 
 async def test_in_process_tasks_run_in_order_on_their_own_thread_without_blocking_the_loop():
-    queue.bind_server_loop(asyncio.get_running_loop())
+    task_queue.bind_server_loop(asyncio.get_running_loop())
 
     @database_sync_to_async
     def store_two_observations():
         with transaction.atomic():
-            queue.enqueue(remember, "first", 0.3)
-            queue.enqueue(remember, "second", 0.3)
+            task_queue.enqueue(remember, "first", 0.3)
+            task_queue.enqueue(remember, "second", 0.3)
 
     await store_two_observations()
     lag = await _loop_lag_while(lambda: len(ran) < 2)
@@ -81,7 +81,7 @@ def test_a_failing_task_is_logged_and_does_not_break_the_caller(caplog):
     def explode():
         raise ValueError("corrupt frame")
 
-    queue.enqueue(explode)
+    task_queue.enqueue(explode)
     assert "task tests.explode() failed in process" in caplog.text
     assert "corrupt frame" in caplog.text
 
@@ -91,7 +91,7 @@ def test_with_workers_the_task_goes_to_the_broker(settings, monkeypatch):
     sent = []
     monkeypatch.setattr(remember, "apply_async", lambda args: sent.append(args))
     with transaction.atomic():
-        queue.enqueue(remember, "to-a-worker")
+        task_queue.enqueue(remember, "to-a-worker")
         assert sent == []
     assert sent == [("to-a-worker",)]
     assert ran == []
@@ -101,8 +101,8 @@ def test_a_server_stopping_while_a_task_waits_for_its_loop_exits_at_once():
     # A task that finishes as the server stops waits for the stopped loop to announce its
     # decision; the task thread must not hold the process open (Ctrl-C on make demo).
     script = (
-        "import threading, sys; from robot import queue; "
-        "queue._task_thread.submit(threading.Event().wait); "
+        "import threading, sys; from robot import task_queue; "
+        "task_queue._task_thread.submit(threading.Event().wait); "
         "print('stopping'); sys.exit(0)"
     )
     started = time.monotonic()

@@ -11,8 +11,8 @@ from django.urls import reverse
 
 from dashboard.models import Alert, WardMembership
 from dashboard.roles import NURSE, assign_role
-from robot.scenarios import CALM, DISTRESSED, Phase, Scenario
-from robot.simulator import SimulatedRobot
+from robot.tooling.scenarios import CALM, DISTRESSED, Phase, Scenario
+from robot.tooling.simulator import SimulatedRobot
 from tests.browser import expect, start_chromium, stop_chromium
 from tests.live import LiveServerTestCase, a_ward_with_a_robot_and_its_patient
 from tests.workers import real_worker

@@ -5,6 +5,7 @@ from django.core.exceptions import ValidationError
 from hypothesis import given
 from hypothesis import strategies as st
 
+from robot.cognition.cognitive_appraisal import Weights, WeightsError
 from robot.cognition.learning import (
     HIGHEST,
     LOWEST,
@@ -13,7 +14,6 @@ from robot.cognition.learning import (
     revert,
 )
 from robot.cognition.pipeline import decide
-from robot.cognition.weights import Weights, WeightsError
 from robot.models import WeightChange, WeightProfile
 from tests.cognition import observe
 

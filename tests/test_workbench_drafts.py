@@ -9,7 +9,7 @@ import fkbs
 from dashboard.models import AuditEntry, Draft
 from dashboard.workbench import drafts
 from dashboard.workbench import spec as specs
-from robot.cognition.knowledge import BASELINE_FILE
+from robot.knowledge.rule_bases import BASELINE_FILE
 from robot.models import RuleBaseVersion
 
 pytestmark = pytest.mark.django_db

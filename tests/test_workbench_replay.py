@@ -8,9 +8,9 @@ from django.urls import reverse
 from dashboard.models import ReplayRun
 from dashboard.workbench import drafts, replay
 from dashboard.workbench import spec as specs
-from robot.cognition import knowledge
-from robot.cognition.knowledge import BASELINE_FILE, activate_version, save_version
 from robot.cognition.pipeline import facts_for
+from robot.knowledge import rule_bases
+from robot.knowledge.rule_bases import BASELINE_FILE, activate_version, save_version
 from robot.models import Patient, Visit, Ward
 from tests.cognition import START, stream
 
@@ -43,7 +43,7 @@ def record(visit, then_looks_down=True):
 
 def replayed(visit, fcl):
     observations = replay.observations_for(patient=visit.patient, start=WINDOW[0], end=WINDOW[1])
-    return list(replay.replay(observations, knowledge.compile_rule_base(fcl), facts_for))
+    return list(replay.replay(observations, rule_bases.compile_rule_base(fcl), facts_for))
 
 
 def same(row, decision):
@@ -86,7 +86,7 @@ def compared(visit, fcl):
     observations = list(
         replay.observations_for(patient=visit.patient, start=WINDOW[0], end=WINDOW[1])
     )
-    rows = list(replay.replay(observations, knowledge.compile_rule_base(fcl), facts_for))
+    rows = list(replay.replay(observations, rule_bases.compile_rule_base(fcl), facts_for))
     recorded = [replay._recorded(o) for o in observations]
     return replay.compare(zip(recorded, rows, strict=True), *WINDOW)
 
@@ -138,7 +138,7 @@ def test_only_the_window_is_compared_but_the_visit_builds_up_from_its_start(visi
     start = START + datetime.timedelta(seconds=10)
     observations = list(replay.observations_for(patient=visit.patient, start=start, end=WINDOW[1]))
     assert len(observations) == 150  # the whole visit: its appraisal state builds up from there
-    rows = list(replay.replay(observations, knowledge.compile_rule_base(BASELINE), facts_for))
+    rows = list(replay.replay(observations, rule_bases.compile_rule_base(BASELINE), facts_for))
     recorded = [replay._recorded(o) for o in observations]
     result = replay.compare(zip(recorded, rows, strict=True), start, WINDOW[1])
     assert result["observations"] == sum(d.ts >= start for d in decisions) == 100
@@ -169,7 +169,9 @@ def test_progress_is_reported_as_the_replay_goes(visit):
     record(visit)
     seen = []
     observations = replay.observations_for(patient=visit.patient, start=WINDOW[0], end=WINDOW[1])
-    list(replay.replay(observations, knowledge.compile_rule_base(BASELINE), facts_for, seen.append))
+    list(
+        replay.replay(observations, rule_bases.compile_rule_base(BASELINE), facts_for, seen.append)
+    )
     assert seen == [100]
 
 

@@ -7,8 +7,8 @@ from django.urls import reverse
 
 import fkbs
 from dashboard.workbench import drafts, sandbox
-from robot.cognition.knowledge import BASELINE_FILE
-from robot.cognition.weights import Weights
+from robot.cognition.cognitive_appraisal import Weights
+from robot.knowledge.rule_bases import BASELINE_FILE
 
 pytestmark = pytest.mark.django_db
 

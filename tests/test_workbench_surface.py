@@ -9,7 +9,7 @@ from django.urls import reverse
 from dashboard.workbench import drafts
 from dashboard.workbench import spec as specs
 from dashboard.workbench import surface as surfaces
-from robot.cognition.facts import DEFAULT_FACTS
+from robot.knowledge.facts import DEFAULT_FACTS
 from robot.models import RuleBaseVersion
 from tests.browser import expect
 from tests.test_workbench_live import SignedInExpert

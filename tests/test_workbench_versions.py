@@ -5,8 +5,8 @@ from django.urls import reverse
 
 from dashboard.models import AuditEntry
 from dashboard.workbench import drafts, versions
-from robot.cognition.knowledge import BASELINE_FILE, active_rule_base, save_version
 from robot.cognition.pipeline import decide
+from robot.knowledge.rule_bases import BASELINE_FILE, active_rule_base, save_version
 from robot.models import RuleBaseVersion
 from tests.cognition import observe
 

@@ -1,5 +1,6 @@
 from django import template
 
+from robot.cognition.explain import explain
 from robot.events import mood_of
 
 register = template.Library()
@@ -19,3 +20,9 @@ def words(value: str) -> str:
 @register.filter
 def sum_of(values) -> int:
     return sum(values)
+
+
+@register.filter
+def explanation(decision) -> list[str]:
+    """The decision in words, line by line."""
+    return explain(decision)

@@ -18,7 +18,7 @@ from dashboard.workbench import spec as specs
 from fkbs import check
 from fkbs.hedges import HEDGES
 from fkbs.rules import KEYWORDS, propositions
-from robot.cognition import knowledge
+from robot.knowledge import rule_bases
 
 IMPORT_FORMATS = {".fcl": fkbs.loads_fcl, ".fis": fkbs.loads_fis}
 MAX_IMPORT_BYTES = 1_000_000
@@ -36,7 +36,7 @@ def checked_fcl(spec: dict) -> str:
     """The spec as FCL once the robot can use it; ``DraftError`` with the reason otherwise."""
     try:
         fcl = specs.fcl_from_spec(spec)
-        knowledge.compile_rule_base(fcl)
+        rule_bases.compile_rule_base(fcl)
     except fkbs.FKBSError as error:
         raise DraftError(str(error)) from None
     except ValidationError as error:
@@ -347,7 +347,7 @@ def lint(spec: dict) -> list[dict]:
 def save_as_version(draft: Draft, by, note: str, activate: bool = False):
     draft = Draft.objects.select_for_update().get(pk=draft.pk)
     fcl = checked_fcl(draft.spec)
-    version = knowledge.save_version(fcl, author=by, note=note)
+    version = rule_bases.save_version(fcl, author=by, note=note)
     draft.saved_as = version
     draft.save(update_fields=["saved_as", "updated_at"])
     audit.record(

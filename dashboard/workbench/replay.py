@@ -16,13 +16,13 @@ from django.db.models import Q
 from django.utils import timezone
 
 from dashboard.models import ReplayRun
-from robot.cognition import knowledge
-from robot.cognition.appraisal import EmotionAppraisal
-from robot.cognition.behaviour import load_gates, select
-from robot.cognition.fusion import FusedEmotion, PerceptionError, choose_estimates, fuse
+from robot.behaviour.selection import load_gates, select
+from robot.cognition.cognitive_appraisal import Weights
+from robot.cognition.emotion_appraisal import EmotionAppraisal
 from robot.cognition.pipeline import facts_for, fuzzy_inputs, perception_proposals
-from robot.cognition.weights import Weights
+from robot.knowledge import rule_bases
 from robot.models import Observation, Visit
+from robot.perception.fusion import FusedEmotion, PerceptionError, choose_estimates, fuse
 
 # A call that starts within this many seconds of a recorded one is the same call, moved.
 MOVED_WITHIN_S = 120.0
@@ -39,7 +39,7 @@ def _fused(observation) -> FusedEmotion:
 
 def replay(
     observations: Iterable[Observation],
-    rule_base: knowledge.CompiledRuleBase,
+    rule_base: rule_bases.CompiledRuleBase,
     facts: Callable[[int], dict],
     progress: Callable[[int], None] | None = None,
 ):
@@ -64,7 +64,7 @@ def replay(
         inputs = fuzzy_inputs(engine, observation, fused, fact)
         result = engine.evaluate(inputs["values"], trace=True)
         x_fkbs = {}
-        for behaviour, (output, _) in knowledge.BEHAVIOUR_OUTPUTS.items():
+        for behaviour, (output, _) in rule_bases.BEHAVIOUR_OUTPUTS.items():
             value = result.outputs[output]
             x_fkbs[behaviour] = value if math.isfinite(value) else 0.0
         ea.update(ts, rule_base.evidence(result.strengths), fused.valence, fact)
@@ -196,7 +196,7 @@ def run(run_id: int) -> str | None:
     if job.status in (ReplayRun.Status.DONE, ReplayRun.Status.FAILED):
         return job.status
     try:
-        rule_base = knowledge.compile_rule_base(job.fcl)
+        rule_base = rule_bases.compile_rule_base(job.fcl)
         observations = observations_for(job.patient, job.ward, job.start, job.end)
         total = observations.count()
         ReplayRun.objects.filter(pk=run_id).update(
@@ -232,7 +232,7 @@ def start(draft, by, start, end, patient=None, ward=None) -> ReplayRun:
     """Store a replay of the draft as it is now and hand it to a worker."""
     from dashboard.workbench import drafts
     from dashboard.workbench.tasks import replay_draft
-    from robot.queue import enqueue
+    from robot.task_queue import enqueue
 
     if not start < end:
         raise ValueError("the window needs a start before its end")

@@ -8,11 +8,12 @@ steady state), with perception proposing from the emotion input and a confidence
 import math
 
 from dashboard.workbench import drafts
-from robot.cognition import knowledge
-from robot.cognition.facts import DEFAULT_FACTS
-from robot.cognition.fusion import FusedEmotion
+from robot.cognition.cognitive_appraisal import Weights
 from robot.cognition.pipeline import perception_proposals
-from robot.cognition.weights import BEHAVIOURS, Weights
+from robot.knowledge import rule_bases
+from robot.knowledge.facts import DEFAULT_FACTS
+from robot.perception.fusion import FusedEmotion
+from robot.vocabulary import BEHAVIOURS
 
 
 def _finite(value: float) -> float | None:
@@ -29,13 +30,13 @@ def perception(valence: float | None, confidence: float) -> FusedEmotion:
 
 
 def evaluate(spec: dict, inputs: dict, confidence: float = 0.9, weights=None, facts=None) -> dict:
-    rule_base = knowledge.compile_rule_base(drafts.checked_fcl(spec))
+    rule_base = rule_bases.compile_rule_base(drafts.checked_fcl(spec))
     engine = rule_base.engine
     values = {v.name: float(inputs.get(v.name, (v.minimum + v.maximum) / 2)) for v in engine.inputs}
     result = engine.evaluate(values, trace=True)
     rows = [n for n, r in enumerate(spec["rules"], start=1) if r.get("enabled", True)]
     x_fkbs = {}
-    for behaviour, (output, _) in knowledge.BEHAVIOUR_OUTPUTS.items():
+    for behaviour, (output, _) in rule_bases.BEHAVIOUR_OUTPUTS.items():
         value = result.outputs[output]
         x_fkbs[behaviour] = value if math.isfinite(value) else 0.0
     x_ea = rule_base.evidence(result.strengths)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dashboard.workbench import drafts
-from robot.cognition import knowledge
+from robot.knowledge import rule_bases
 
 MAX_STEPS = 201
 
@@ -30,7 +30,7 @@ class Grid:
 
 
 def engine_of(spec: dict):
-    return knowledge.compile_rule_base(drafts.checked_fcl(spec)).engine
+    return rule_bases.compile_rule_base(drafts.checked_fcl(spec)).engine
 
 
 def _ranges(engine) -> dict[str, tuple[float, float]]:
@@ -70,7 +70,7 @@ def values(engine, grid: Grid, batch: dict[str, np.ndarray]) -> np.ndarray:
 
 def threshold_for(output: str, facts: dict) -> float | None:
     """The ``on`` threshold of the behaviour this output proposes (call, record, smile)."""
-    for behaviour, (name, _) in knowledge.BEHAVIOUR_OUTPUTS.items():
+    for behaviour, (name, _) in rule_bases.BEHAVIOUR_OUTPUTS.items():
         if name == output:
             return facts.get(f"{behaviour}.on")
     return None

@@ -6,7 +6,7 @@ from django.db import transaction
 
 from dashboard.workbench import audit
 from dashboard.workbench import spec as specs
-from robot.cognition import knowledge
+from robot.knowledge import rule_bases
 from robot.models import RuleBaseVersion
 
 
@@ -20,7 +20,7 @@ def activate(version: RuleBaseVersion, by) -> RuleBaseVersion | None:
     previous = RuleBaseVersion.objects.select_for_update().filter(is_active=True).first()
     if previous is not None and previous.pk == version.pk:
         return previous
-    knowledge.activate_version(version)
+    rule_bases.activate_version(version)
     rolled_back = previous is not None and (version.created_at, version.pk) < (
         previous.created_at,
         previous.pk,

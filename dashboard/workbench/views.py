@@ -26,8 +26,8 @@ from dashboard.workbench.forms import (
     StartDraftForm,
     WeightsForm,
 )
+from robot.cognition.cognitive_appraisal import WeightsError
 from robot.cognition.pipeline import facts_for
-from robot.cognition.weights import WeightsError
 from robot.models import RuleBaseVersion, WeightChange, WeightProfile
 
 EDIT = "robot.add_rulebaseversion"

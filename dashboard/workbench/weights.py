@@ -8,8 +8,8 @@ from django.db import transaction
 
 from dashboard.workbench import audit
 from robot.cognition import learning
+from robot.cognition.cognitive_appraisal import Weights, WeightsError
 from robot.cognition.pipeline import weight_profile_for
-from robot.cognition.weights import Weights, WeightsError
 from robot.models import WeightChange, WeightProfile
 
 

@@ -9,7 +9,7 @@ with its before and after, and can be reverted.
 
 from django.db import transaction
 
-from robot.cognition.weights import UNITS, Weights
+from robot.cognition.cognitive_appraisal import UNITS, Weights
 from robot.models import WeightChange, WeightProfile
 
 LEARNING_RATE = 0.05
@@ -38,7 +38,7 @@ def _within_bounds(values: dict[str, float]) -> dict[str, float]:
         for unit in free:
             values[unit] = min(HIGHEST, max(LOWEST, values[unit] - share))
     # Absorb the last rounding error in the largest weight, well inside its bounds.
-    largest = max(values, key=values.get)
+    largest = max(values, key=lambda unit: values[unit])
     values[largest] += 1.0 - sum(values.values())
     return values
 

@@ -14,15 +14,15 @@ import time
 from django.db import transaction
 
 from robot import events
-from robot.cognition.appraisal import EmotionAppraisal
-from robot.cognition.behaviour import dump_gates, load_gates, select
-from robot.cognition.facts import merge_facts
-from robot.cognition.fusion import FusedEmotion, PerceptionError, choose_estimates, fuse
-from robot.cognition.knowledge import BEHAVIOUR_OUTPUTS, active_rule_base
-from robot.commands import commands_for_decision
+from robot.behaviour.actions import commands_for_decision
+from robot.behaviour.recording import keep_or_discard_frame
+from robot.behaviour.selection import dump_gates, load_gates, select
+from robot.cognition.emotion_appraisal import EmotionAppraisal
+from robot.knowledge.facts import merge_facts
+from robot.knowledge.rule_bases import BEHAVIOUR_OUTPUTS, active_rule_base
 from robot.models import AppraisalState, Decision, KnowledgeFact, Observation, WeightProfile
-from robot.protocol import USER_ACTIONS
-from robot.recording import keep_or_discard_frame
+from robot.perception.fusion import FusedEmotion, PerceptionError, choose_estimates, fuse
+from robot.vocabulary import USER_ACTIONS
 
 logger = logging.getLogger(__name__)
 

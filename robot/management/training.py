@@ -25,7 +25,7 @@ class TrainingCommand(BaseCommand):
         parser.add_argument("--note", default="")
 
     def train(self, data: Path, options: dict, **settings):
-        """The trained model (``robot.perception.training``'s result) for these settings."""
+        """The trained model (``robot.tooling.training``'s result) for these settings."""
         raise NotImplementedError
 
     def handle(self, *args, **options):

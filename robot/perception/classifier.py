@@ -13,7 +13,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from robot.cognition.fusion import EMOTIONS
+from robot.vocabulary import EMOTIONS
 
 TRAINED_CONFIDENCE = 0.9
 

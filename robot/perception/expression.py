@@ -17,12 +17,14 @@ import torch
 from torch import nn
 from torch.nn import functional
 
-from robot.cognition.fusion import EMOTIONS
+from robot.vocabulary import EMOTIONS
 
 # The fer model's classes, in its output order, named as the rest of RNA names them.
 FER_CLASSES = ("anger", "disgust", "fear", "happiness", "sadness", "surprise", "neutral")
 # The research's six emotions, in the order of its confusion tables.
 RESEARCH_CLASSES = ("anger", "happiness", "sadness", "surprise", "disgust", "fear")
+# The research's tables list its classes in this order, neutral last.
+TABLE_ORDER = (*RESEARCH_CLASSES, "neutral")
 SHORT_NAMES = {
     "anger": "Ang",
     "happiness": "Hap",

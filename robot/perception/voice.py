@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 
 from robot.perception.classifier import FeatureModel
-from robot.protocol import Pcm, ProtocolError
 
 MAX_DB = 140.0
 FRAME_S, HOP_S = 0.025, 0.010
@@ -33,17 +32,22 @@ FEATURES = (
 )
 
 
-def pcm_samples(pcm: Pcm) -> np.ndarray:
-    """A PCM chunk's samples in [-1, 1]; a ``ProtocolError`` naming the field when malformed."""
+class PcmError(ValueError):
+    """A PCM chunk that cannot be read; the message says why, naming ``pcm.samples``."""
+
+
+def pcm_samples(pcm) -> np.ndarray:
+    """A PCM chunk's samples in [-1, 1] (``pcm`` has ``samples``, base64 of 16-bit little-endian
+    samples, and ``rate``); ``PcmError`` when malformed."""
     try:
         raw = base64.b64decode(pcm.samples, validate=True)
     except (binascii.Error, ValueError):
-        raise ProtocolError("bad_message", "pcm.samples: not base64", "pcm.samples") from None
+        raise PcmError("pcm.samples: not base64") from None
     if len(raw) % 2 or not raw:
-        raise ProtocolError("bad_message", "pcm.samples: not 16-bit samples", "pcm.samples")
+        raise PcmError("pcm.samples: not 16-bit samples")
     samples = np.frombuffer(raw, dtype="<i2")
     if samples.size > pcm.rate:
-        raise ProtocolError("bad_message", "pcm.samples: longer than one second", "pcm.samples")
+        raise PcmError("pcm.samples: longer than one second")
     return samples.astype(np.float64) / 32768.0
 
 
@@ -71,7 +75,7 @@ def speech_features(samples: np.ndarray, rate: int) -> list[float] | None:
     return [round(float(value), 5) for value in features]
 
 
-def pcm_level_db(pcm: Pcm, calibration_db: float) -> float:
+def pcm_level_db(pcm, calibration_db: float) -> float:
     return level_db(pcm_samples(pcm), calibration_db)
 
 

@@ -1,8 +1,8 @@
 from django.core.management.base import BaseCommand, CommandError
 
-from robot.perception.bench import bench, bench_batches, machine
 from robot.perception.registry import active_expression_model
-from robot.simulator import FaceCamera
+from robot.tooling.bench_perception import bench, bench_batches, machine
+from robot.tooling.simulator import FaceCamera
 
 
 class Command(BaseCommand):

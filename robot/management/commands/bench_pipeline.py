@@ -6,7 +6,7 @@ import dj_database_url
 from django.core.management import call_command
 from django.core.management.base import BaseCommand, CommandError
 
-from robot import bench
+from robot.tooling import bench_pipeline
 
 
 class Command(BaseCommand):
@@ -41,27 +41,27 @@ class Command(BaseCommand):
         )
         parser.add_argument("--warmup", type=float, default=5.0, help="Unmeasured seconds first.")
         parser.add_argument("--perception-concurrency", type=int, default=2)
-        parser.add_argument("--redis-db", type=int, default=bench.BENCH_REDIS_DB)
-        parser.add_argument("--database", default=bench.BENCH_DATABASE)
+        parser.add_argument("--redis-db", type=int, default=bench_pipeline.BENCH_REDIS_DB)
+        parser.add_argument("--database", default=bench_pipeline.BENCH_DATABASE)
 
     def handle(self, *args, **options):
         if options["robots"] < 1 or not 0 < options["fps"] <= 30 or options["seconds"] <= 0:
             raise CommandError("--robots must be 1 or more, --fps in (0, 30], --seconds above 0")
-        data_dir = bench.temporary_data_dir()
+        data_dir = bench_pipeline.temporary_data_dir()
         try:
             database_url, redis_url = self._where(options, data_dir)
             call_command("migrate", verbosity=0)
-            stack = bench.start_stack(
+            stack = bench_pipeline.start_stack(
                 data_dir, database_url, redis_url, options["perception_concurrency"]
             )
             try:
                 report = self._measure(stack, options)
             finally:
                 stack.stop()
-        except bench.BenchError as error:
+        except bench_pipeline.BenchError as error:
             raise CommandError(str(error)) from None
         finally:
-            bench.remove_data_dir(data_dir)
+            bench_pipeline.remove_data_dir(data_dir)
         if options["json_file"]:
             Path(options["json_file"]).write_text(json.dumps(report, indent=2, default=str))
             self.stdout.write(f"JSON written to {options['json_file']}")
@@ -70,7 +70,7 @@ class Command(BaseCommand):
         """The benchmark's own database and Redis database; this process uses them too."""
         mode = "embedded: SQLite, tasks in the ASGI process"
         if options["embedded"]:
-            bench.use_database(bench.sqlite_config(data_dir))
+            bench_pipeline.use_database(bench_pipeline.sqlite_config(data_dir))
             self.mode = mode
             return None, None
         database_url, redis_url = os.environ.get("DATABASE_URL"), os.environ.get("REDIS_URL")
@@ -78,11 +78,11 @@ class Command(BaseCommand):
             raise CommandError(
                 "Give DATABASE_URL (PostgreSQL) and REDIS_URL for the stack, or pass --embedded"
             )
-        database_url = bench.bench_database_url(database_url, options["database"])
-        redis_url = bench.bench_redis_url(redis_url, options["redis_db"])
-        bench.create_postgresql_database(database_url)
-        bench.use_database(dj_database_url.parse(database_url))
-        bench.flush_redis(redis_url)
+        database_url = bench_pipeline.bench_database_url(database_url, options["database"])
+        redis_url = bench_pipeline.bench_redis_url(redis_url, options["redis_db"])
+        bench_pipeline.create_postgresql_database(database_url)
+        bench_pipeline.use_database(dj_database_url.parse(database_url))
+        bench_pipeline.flush_redis(redis_url)
         self.mode = (
             f"Redis {redis_url}, PostgreSQL database {options['database']}, Celery workers "
             f"(perception -c {options['perception_concurrency']}, cognition,default -c 1)"
@@ -92,22 +92,22 @@ class Command(BaseCommand):
     def _measure(self, stack, options) -> dict:
         fps, seconds = options["fps"], options["seconds"]
         most = options["max_robots"] if options["find_capacity"] else options["robots"]
-        ward_id, fleet, cookie = bench.prepare_ward(most)
+        ward_id, fleet, cookie = bench_pipeline.prepare_ward(most)
         if options["warmup"] > 0:
             self.stdout.write(f"Warming up for {options['warmup']:g} s ...")
-            bench.run_once(stack, ward_id, fleet[:1], cookie, fps, options["warmup"])
+            bench_pipeline.run_once(stack, ward_id, fleet[:1], cookie, fps, options["warmup"])
         if not options["find_capacity"]:
             report = self._one(stack, ward_id, fleet, cookie, fps, seconds)
-            self.stdout.write(bench.table(report))
+            self.stdout.write(bench_pipeline.table(report))
             return report
         return self._capacity(stack, ward_id, fleet, cookie, fps, seconds, options["max_shed"])
 
     def _one(self, stack, ward_id, fleet, cookie, fps, seconds) -> dict:
-        raw = bench.run_once(stack, ward_id, fleet, cookie, fps, seconds)
-        report = bench.analyse(raw, fleet)
+        raw = bench_pipeline.run_once(stack, ward_id, fleet, cookie, fps, seconds)
+        report = bench_pipeline.analyse(raw, fleet)
         report["mode"] = self.mode
-        report["machine"] = bench.machine()
-        report["targets"] = bench.verdicts(report)
+        report["machine"] = bench_pipeline.machine()
+        report["targets"] = bench_pipeline.verdicts(report)
         return report
 
     def _capacity(self, stack, ward_id, fleet, cookie, fps, seconds, max_shed) -> dict:
@@ -116,7 +116,7 @@ class Command(BaseCommand):
         count = 1
         while count and count <= len(fleet):
             report = self._one(stack, ward_id, fleet[:count], cookie, fps, seconds)
-            ok, why = bench.sustains(report, max_shed)
+            ok, why = bench_pipeline.sustains(report, max_shed)
             steps.append({"robots": count, "sustained": ok, "why": why, "report": report})
             self.stdout.write(
                 f"{count:>3} robot(s): {'sustained' if ok else 'not sustained'} ({why}; "
@@ -136,9 +136,10 @@ class Command(BaseCommand):
             passed_note = ""
         self.stdout.write(
             f"Most robots sustained at {fps:g} fps (p95 frame -> command within "
-            f"{bench.CAPACITY_P95_MS:g} ms, at most {max_shed:.0%} shed): {passed}{passed_note}"
+            f"{bench_pipeline.CAPACITY_P95_MS:g} ms, at most {max_shed:.0%} shed): "
+            f"{passed}{passed_note}"
         )
         best = next((s["report"] for s in steps if s["robots"] == passed), None)
         if best is not None:
-            self.stdout.write(bench.table(best))
+            self.stdout.write(bench_pipeline.table(best))
         return {"capacity": passed, "fps": fps, "max_shed": max_shed, "steps": steps}

@@ -5,7 +5,7 @@ from django.utils import timezone
 
 from robot.models import PerceptionModel
 from robot.perception.registry import active, load
-from robot.perception.training import evaluate_folder
+from robot.tooling.training import evaluate_folder
 
 
 class Command(BaseCommand):

@@ -1,7 +1,7 @@
 from django.conf import settings
 from django.core.management.base import BaseCommand
 
-from robot.recording import purge_expired
+from robot.behaviour.recording import purge_expired
 
 
 class Command(BaseCommand):

@@ -3,8 +3,8 @@ import asyncio
 from django.core.management.base import BaseCommand, CommandError
 
 from robot.models import Robot
-from robot.scenarios import SCENARIOS
-from robot.simulator import SimulatedRobot
+from robot.tooling.scenarios import SCENARIOS
+from robot.tooling.simulator import SimulatedRobot
 
 
 class Command(BaseCommand):

@@ -1,7 +1,7 @@
 from robot.management.training import TrainingCommand
 from robot.models import PerceptionModel
 from robot.perception.expression import ARCHITECTURES
-from robot.perception.training import train_expression
+from robot.tooling.training import train_expression
 
 
 class Command(TrainingCommand):

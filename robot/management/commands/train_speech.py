@@ -1,6 +1,6 @@
 from robot.management.training import TrainingCommand
 from robot.models import PerceptionModel
-from robot.perception.training import train_speech
+from robot.tooling.training import train_speech
 
 
 class Command(TrainingCommand):

@@ -20,13 +20,17 @@ from torch import nn
 from tqdm import tqdm
 
 from robot.perception import expression, gesture, voice
-from robot.perception.expression import RESEARCH_CLASSES, SHORT_NAMES, emotion_name
+from robot.perception.expression import (
+    RESEARCH_CLASSES,
+    SHORT_NAMES,
+    TABLE_ORDER,
+    emotion_name,
+)
 from robot.perception.faces import crop, largest_face
 from robot.perception.registry import dump_network, register
 
 IMAGE_SUFFIXES = {".jpg", ".jpeg", ".png", ".bmp"}
 AUDIO_SUFFIXES = {".wav"}
-TABLE_ORDER = (*RESEARCH_CLASSES, "neutral")
 
 
 def pick_device(name: str | None = None) -> torch.device:

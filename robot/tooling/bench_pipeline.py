@@ -2,9 +2,9 @@
 
 The stack is started for the run: one ASGI server (daphne), and with Redis the Celery workers
 (perception; cognition and default; beat), on a database and a Redis database of the
-benchmark's own. Robots are ``robot.simulator.SimulatedRobot``s streaming real JPEG frames; a
-signed-in ward socket listens as a nurse's dashboard does. Every latency is measured on this
-machine's one clock: an observation's ``ts`` is the moment its frame left the robot, and the
+benchmark's own. Robots are ``robot.tooling.simulator.SimulatedRobot``s streaming real JPEG
+frames; a signed-in ward socket listens as a nurse's dashboard does. Every latency is measured on
+this machine's one clock: an observation's ``ts`` is the moment its frame left the robot, and the
 robot and the dashboard note when a command or an alert arrived.
 
 A command goes to the robot only when a decision changes what it does (its face, recording,
@@ -46,8 +46,8 @@ from django.db import connections
 from django.db.models import Count
 
 from robot.models import Decision, Observation, Patient, Robot, RobotCommand, Visit, Ward
-from robot.scenarios import DISTRESSED, HAPPY, Phase, Scenario
-from robot.simulator import SimulatedRobot
+from robot.tooling.scenarios import DISTRESSED, HAPPY, Phase, Scenario
+from robot.tooling.simulator import SimulatedRobot
 
 BENCH_DATABASE = "rna_bench"
 BENCH_REDIS_DB = 13
@@ -233,8 +233,8 @@ def start_stack(
                 "-c", str(perception_concurrency), "-n", "bench-perception@%h", *quiet,
             )  # fmt: skip
             stack.start(
-                "cognition worker", *worker, "-Q", "cognition,default", "-c", "1",
-                "-n", "bench-cognition@%h", *quiet,
+                "default worker", *worker, "-Q", "default", "-c", "1",
+                "-n", "bench-default@%h", *quiet,
             )  # fmt: skip
             stack.start(
                 "beat", "-m", "celery", "-A", "rna_site", "beat", "-l", "WARNING",
@@ -242,7 +242,7 @@ def start_stack(
             )  # fmt: skip
         _wait_for_http(stack)
         if redis_url:
-            _wait_for_workers(stack, redis_url, {"bench-perception", "bench-cognition"})
+            _wait_for_workers(stack, redis_url, {"bench-perception", "bench-default"})
     except BaseException:
         stack.stop()
         raise
@@ -266,10 +266,10 @@ def _wait_for_http(stack: Stack, timeout: float = 120) -> None:
 
 
 def _wait_for_workers(stack: Stack, redis_url: str, names: set[str], timeout: float = 120):
-    from rna_site.celery import create_app
+    from celery import Celery
 
-    app = create_app("rna-bench-control")
-    app.conf.update(broker_url=redis_url, result_backend=redis_url)
+    # A bare app: pinging workers needs only the broker, not the site's task configuration.
+    app = Celery("rna-bench-control", broker=redis_url, backend=redis_url, set_as_current=False)
     deadline = time.monotonic() + timeout
     try:
         while time.monotonic() < deadline:
@@ -302,7 +302,7 @@ def prepare_ward(robots: int) -> tuple[int, list[BenchRobot], str]:
 
     Returns the ward's id, the robots (each with a fresh token) and the session cookie.
     """
-    from robot.cognition.knowledge import ensure_baseline
+    from robot.knowledge.rule_bases import ensure_baseline
 
     ensure_baseline()
     ward, _ = Ward.objects.get_or_create(name=BENCH_WARD)

@@ -11,7 +11,7 @@ own; a gap without observations only decays, so one frame after a pause is still
 import math
 from dataclasses import dataclass, field
 
-from robot.cognition.weights import BEHAVIOURS
+from robot.vocabulary import BEHAVIOURS
 
 
 @dataclass

@@ -1,4 +1,4 @@
-"""The robot's WebSocket (protocol ``rna.v1``, see robot/PROTOCOL.md).
+"""The robot's WebSocket (protocol ``rna.v1``, see robot/link/PROTOCOL.md).
 
 The first message must be ``hello`` with the robot's token. A bad message gets an
 ``error`` naming the field and the connection stays up; only a bad token, or no hello in
@@ -15,9 +15,9 @@ from channels.generic.websocket import AsyncWebsocketConsumer
 from django.conf import settings
 from django.core.cache import cache
 
-from robot import commands, events, link
-from robot.models import Robot
-from robot.protocol import (
+from robot import events
+from robot.link import commands, intake
+from robot.link.protocol import (
     PROTOCOL,
     ObservationMessage,
     ProtocolError,
@@ -25,6 +25,7 @@ from robot.protocol import (
     parse_robot_message,
     server_message,
 )
+from robot.models import Robot
 
 logger = logging.getLogger(__name__)
 
@@ -87,7 +88,7 @@ class RobotConsumer(AsyncWebsocketConsumer):
         if self.group_name:
             await self.channel_layer.group_discard(self.group_name, self.channel_name)
         if self.session is not None:
-            await database_sync_to_async(link.end_session)(self.session.pk)
+            await database_sync_to_async(intake.end_session)(self.session.pk)
             await events.announce_presence(
                 self.robot.ward_id, self.robot.pk, self.robot.name, False
             )
@@ -177,10 +178,10 @@ class RobotConsumer(AsyncWebsocketConsumer):
             return
         self.hello_timer.cancel()
         self.robot = robot
-        self.session = await database_sync_to_async(link.start_session)(
+        self.session = await database_sync_to_async(intake.start_session)(
             robot, message.session, address, message.capabilities.model_dump()
         )
-        self.visit = await database_sync_to_async(link.open_visit)(robot)
+        self.visit = await database_sync_to_async(intake.open_visit)(robot)
         self.group_name = events.robot_group(robot.pk)
         await self.channel_layer.group_add(self.group_name, self.channel_name)
         await self.send_message(
@@ -193,7 +194,7 @@ class RobotConsumer(AsyncWebsocketConsumer):
             visit=self.visit.pk if self.visit else None,
         )
         await events.announce_presence(robot.ward_id, robot.pk, robot.name, True)
-        for payload in await database_sync_to_async(link.pending_payloads)(robot):
+        for payload in await database_sync_to_async(intake.pending_payloads)(robot):
             await self._send_command(payload)
         logger.info(
             "robot %s connected from %s (session %s)", robot.serial, address, self.session.key[:8]
@@ -201,9 +202,11 @@ class RobotConsumer(AsyncWebsocketConsumer):
 
     async def on_visit(self, message):
         if message.action == "start":
-            self.visit = await database_sync_to_async(link.start_visit)(self.robot, message.patient)
+            self.visit = await database_sync_to_async(intake.start_visit)(
+                self.robot, message.patient
+            )
         else:
-            await database_sync_to_async(link.end_visit)(self.robot)
+            await database_sync_to_async(intake.end_visit)(self.robot)
             self.visit = None
         await self.send_message("ack", ref=message.id, visit=self.visit.pk if self.visit else None)
 
@@ -218,7 +221,7 @@ class RobotConsumer(AsyncWebsocketConsumer):
         await self._store(message, None)
 
     async def _store(self, message, jpeg: bytes | None):
-        observation = await database_sync_to_async(link.store_observation)(
+        observation = await database_sync_to_async(intake.store_observation)(
             self.robot, self.session, self.visit, message, jpeg
         )
         await self.send_message("ack", ref=message.id, observation=observation.pk)
@@ -227,7 +230,7 @@ class RobotConsumer(AsyncWebsocketConsumer):
         fields = message.model_dump(
             include={"battery", "kickstand", "pole_height", "rtt_ms"}, exclude_none=True
         )
-        await database_sync_to_async(link.update_telemetry)(self.robot.pk, fields)
+        await database_sync_to_async(intake.update_telemetry)(self.robot.pk, fields)
 
     async def on_ack(self, message):
         known = await database_sync_to_async(commands.acknowledge)(self.robot, message.command)
@@ -246,7 +249,7 @@ class RobotConsumer(AsyncWebsocketConsumer):
         now = time.monotonic()
         if self.session is not None and now - self.last_seen_write >= SEEN_EVERY_S:
             self.last_seen_write = now
-            await database_sync_to_async(link.seen)(self.robot.pk, self.session.pk)
+            await database_sync_to_async(intake.seen)(self.robot.pk, self.session.pk)
 
     # ------------------------------------------------------------------ outgoing
 
@@ -261,7 +264,7 @@ class RobotConsumer(AsyncWebsocketConsumer):
 
     async def robot_command(self, event):
         """A command stored for this robot (group ``robot-<id>``)."""
-        payload = await database_sync_to_async(link.command_payload)(
+        payload = await database_sync_to_async(intake.command_payload)(
             self.robot.pk, event["command"]
         )
         if payload is not None:

@@ -1,12 +1,15 @@
-"""The cognitive appraisal's weights and the one formula that uses them.
+"""Cognitive appraisal (the research's fourth unit): the decision core fuses three proposals.
 
-``C[d] = W_EA·X_EA[d] + W_FKBS·X_FKBS[d] + W_P·X_P[d]`` for each behaviour d.
+``C[d] = W_EA·X_EA[d] + W_FKBS·X_FKBS[d] + W_P·X_P[d]`` for each behaviour d (call the nurses,
+record, smile): X_EA from the emotion appraisal, X_FKBS from the fuzzy knowledge base, X_P
+straight from perception. The weights are each in [0, 1] and sum to 1.
 """
 
 import math
 from dataclasses import asdict, dataclass
 
-BEHAVIOURS = ("call", "record", "smile")
+from robot.vocabulary import BEHAVIOURS
+
 UNITS = ("ea", "fkbs", "p")
 SUM_TOLERANCE = 1e-9
 

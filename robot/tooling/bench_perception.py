@@ -7,11 +7,11 @@ import time
 import numpy as np
 import torch
 
+from robot.link.protocol import Pcm
 from robot.perception.expression import ExpressionModel
 from robot.perception.faces import crop, largest_face, read_jpeg
 from robot.perception.vision import read_frame
 from robot.perception.voice import pcm_level_db
-from robot.protocol import Pcm
 
 STAGES = ("decode", "face_detection", "expression", "head_pitch", "level")
 

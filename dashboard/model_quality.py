@@ -12,9 +12,8 @@ from django.views.decorators.http import require_POST
 
 from dashboard.access import requires
 from robot.models import PerceptionModel
-from robot.perception.expression import SHORT_NAMES
+from robot.perception.expression import SHORT_NAMES, TABLE_ORDER
 from robot.perception.registry import activate_model
-from robot.perception.training import TABLE_ORDER
 
 WITHOUT_AN_ACTIVE_VERSION = {
     PerceptionModel.Modality.FACE: "the shipped mini-Xception (fer, FER2013) reads faces",

@@ -6,11 +6,10 @@ from django.db import transaction
 from django.utils import timezone
 
 from robot import events
+from robot.link.protocol import COMMAND_TTL_S, DEFAULT_COMMAND_TTL_S, command_args, new_message_id
 from robot.models import Robot, RobotCommand, Visit
-from robot.protocol import COMMAND_TTL_S, DEFAULT_COMMAND_TTL_S, command_args, new_message_id
 
 MAX_DRIVE_HOLD_S = 5.0
-CALL_MESSAGE = "I have asked a nurse to come and see you."
 
 
 def issue(
@@ -46,7 +45,8 @@ def issue(
         issued_by=by,
     )
     if name == "approach":
-        # The server steers the approach frame by frame (robot.approach) until in the band.
+        # The server steers the approach frame by frame (robot.behaviour.approach) until it
+        # stands in the band.
         Robot.objects.filter(pk=robot.pk).update(approach_target_cm=clean["distance_cm"])
     elif name == "stop" and by is not None:
         # A person's stop ends an approach; the approach's own stops (no face in view) do not.
@@ -58,24 +58,6 @@ def issue(
         )
     transaction.on_commit(lambda: events.send_robot_command(robot.pk, command.key))
     return command
-
-
-def commands_for_decision(decision) -> list[RobotCommand]:
-    """What the robot must do because of a decision: change face, record, reassure."""
-    changes = decision.changes
-    robot = decision.robot
-    issued = []
-    if "smile" in changes:
-        issued.append(
-            issue(robot, "express", {"expression": decision.expression}, decision=decision)
-        )
-    if "record" in changes:
-        action = "start" if changes["record"] == "started" else "stop"
-        issued.append(issue(robot, "record", {"action": action}, decision=decision))
-    if changes.get("call") == "started":
-        # The robot stays still while the nurses come; it tells the patient they are coming.
-        issued.append(issue(robot, "speak", {"text": CALL_MESSAGE}, decision=decision))
-    return issued
 
 
 def pending_for(robot) -> list[RobotCommand]:

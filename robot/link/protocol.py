@@ -3,7 +3,7 @@
 Robot → server messages are JSON objects ``{"op", "id", "seq", "ts", ...}``; an
 observation whose ``frame`` is ``"face"`` or ``"frame"`` is followed by one binary
 message holding that JPEG. Server → robot messages carry the same envelope. The full
-specification, with units and error codes, is robot/PROTOCOL.md; this module is its code.
+specification, with units and error codes, is robot/link/PROTOCOL.md; this module is its code.
 """
 
 import json
@@ -15,14 +15,15 @@ import cv2
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from robot.perception.fusion import EmotionEstimate
+from robot.vocabulary import MODALITIES, USER_ACTIONS
+
 PROTOCOL = "rna.v1"
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Ident = Annotated[str, Field(pattern=r"^[A-Za-z0-9_.:-]{1,64}$")]
 Unit = Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)]
 Signed = Annotated[float, Field(ge=-1, le=1, allow_inf_nan=False)]
-EMOTIONS = ("anger", "disgust", "fear", "happiness", "sadness", "surprise", "neutral")
-USER_ACTIONS = ("resting", "sitting", "walking", "speaking", "lying", "unknown")
 
 
 class ProtocolError(Exception):
@@ -52,7 +53,7 @@ class Capabilities(_Strict):
     frame_width: Annotated[int, Field(ge=16, le=8192)] = 640
     frame_height: Annotated[int, Field(ge=16, le=8192)] = 480
     drive: bool = False
-    models: list[Literal["face", "speech", "gesture"]] = []
+    models: list[Literal[MODALITIES]] = []
 
 
 class Hello(Envelope):
@@ -69,11 +70,6 @@ class VisitMessage(Envelope):
     patient: Annotated[str, Field(min_length=1, max_length=32)] | None = None
 
 
-class EmotionEstimate(_Strict):
-    probabilities: dict[Literal[EMOTIONS], Unit]
-    confidence: Unit = 1.0
-
-
 class Pcm(_Strict):
     rate: Annotated[int, Field(ge=8000, le=48000)]
     samples: Annotated[str, Field(max_length=200_000)]
@@ -87,7 +83,7 @@ class ObservationMessage(Envelope):
     head_pitch: Annotated[float, Field(ge=-90, le=90, allow_inf_nan=False)] | None = None
     distance_cm: Annotated[float, Field(ge=0, le=1000, allow_inf_nan=False)] | None = None
     action: Literal[USER_ACTIONS] | None = None
-    emotions: dict[Literal["face", "speech", "gesture"], EmotionEstimate] = {}
+    emotions: dict[Literal[MODALITIES], EmotionEstimate] = {}
     environment: Annotated[
         dict[
             Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]{0,31}$")],

@@ -6,17 +6,38 @@ present modalities' confidences, each counted by how much that modality can be t
 so a missing modality lowers confidence instead of reading as a calm zero.
 """
 
-import math
 from dataclasses import dataclass, field
+from typing import Annotated, Literal
 
-EMOTIONS = ("anger", "disgust", "fear", "happiness", "sadness", "surprise", "neutral")
-NEGATIVE = ("anger", "disgust", "fear", "sadness", "surprise")
-MODALITY_RELIABILITY = {"face": 0.5, "speech": 0.3, "gesture": 0.2}
-SOURCES = ("server", "client")
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from robot.vocabulary import EMOTIONS, MODALITY_RELIABILITY, NEGATIVE_EMOTIONS, SOURCES
 
 
 class PerceptionError(ValueError):
     """A modality's estimate cannot be read; the message names the modality and field."""
+
+
+Probability = Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)]
+
+
+class EmotionEstimate(BaseModel):
+    """One modality's reading, as a robot sends it: probabilities over the emotions (any
+    omitted is 0) and how sure it is. The one schema of an estimate: the robot protocol
+    validates what robots send with it, and fusion what is stored."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+    probabilities: dict[Literal[EMOTIONS], Probability]
+    confidence: Probability = 1.0
+
+
+class StoredEstimate(EmotionEstimate):
+    """An estimate as an observation keeps it, with who read it."""
+
+    source: Literal[SOURCES] = "server"
+    # The version of the server's model that read it.
+    model: str | int | None = None
 
 
 @dataclass(frozen=True)
@@ -26,42 +47,23 @@ class ModalityEstimate:
     source: str = "server"
 
     @classmethod
-    def parse(cls, modality: str, raw: dict) -> "ModalityEstimate":
+    def parse(cls, modality: str, raw) -> "ModalityEstimate":
+        """The stored estimate, its probabilities normalised; ``PerceptionError`` naming the
+        modality and the field when it cannot be read."""
         if modality not in MODALITY_RELIABILITY:
             known = ", ".join(MODALITY_RELIABILITY)
             raise PerceptionError(f"unknown modality {modality!r}; known: {known}")
-        if not isinstance(raw, dict):
-            raise PerceptionError(f"{modality}: expected an object")
-        probabilities = raw.get("probabilities")
-        if not isinstance(probabilities, dict) or not probabilities:
-            raise PerceptionError(f"{modality}.probabilities: expected emotion -> probability")
-        unknown = sorted(set(probabilities) - set(EMOTIONS))
-        if unknown:
-            raise PerceptionError(
-                f"{modality}.probabilities: unknown emotion {unknown[0]!r}; "
-                f"known: {', '.join(EMOTIONS)}"
-            )
-        cleaned = {}
-        for emotion in EMOTIONS:
-            value = probabilities.get(emotion, 0.0)
-            cleaned[emotion] = _unit(value, f"{modality}.probabilities.{emotion}", upper=None)
-        total = sum(cleaned.values())
+        try:
+            estimate = StoredEstimate.model_validate(raw)
+        except ValidationError as error:
+            first = error.errors()[0]
+            where = ".".join(str(part) for part in (modality, *first["loc"]))
+            raise PerceptionError(f"{where}: {first['msg']}") from None
+        total = sum(estimate.probabilities.values())
         if total <= 0:
             raise PerceptionError(f"{modality}.probabilities: all zero")
-        confidence = _unit(raw.get("confidence", 1.0), f"{modality}.confidence", upper=1.0)
-        source = raw.get("source", "server")
-        if source not in SOURCES:
-            raise PerceptionError(f"{modality}.source must be one of {', '.join(SOURCES)}")
-        normalised = {emotion: value / total for emotion, value in cleaned.items()}
-        return cls(probabilities=normalised, confidence=confidence, source=source)
-
-
-def _unit(value, name: str, upper: float | None) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise PerceptionError(f"{name} must be a finite number, not {value!r}")
-    if value < 0 or (upper is not None and value > upper):
-        raise PerceptionError(f"{name} = {value:g} is outside [0, {upper or 'inf'}]")
-    return float(value)
+        normalised = {e: estimate.probabilities.get(e, 0.0) / total for e in EMOTIONS}
+        return cls(normalised, estimate.confidence, estimate.source)
 
 
 @dataclass(frozen=True)
@@ -79,12 +81,12 @@ class FusedEmotion:
         """P(happiness) − P(sadness, fear, disgust, surprise, anger), in [-1, 1]."""
         if not self.present:
             return None
-        negative = sum(self.distribution[e] for e in NEGATIVE)
+        negative = sum(self.distribution[e] for e in NEGATIVE_EMOTIONS)
         return max(-1.0, min(1.0, self.distribution["happiness"] - negative))
 
     @property
     def negative(self) -> float:
-        return sum(self.distribution.get(e, 0.0) for e in NEGATIVE)
+        return sum(self.distribution.get(e, 0.0) for e in NEGATIVE_EMOTIONS)
 
     def as_dict(self) -> dict:
         return {
@@ -137,4 +139,4 @@ def negative_share(stored_estimate) -> float | None:
     total = sum(probabilities.values())
     if not total:
         return None
-    return sum(probabilities.get(emotion, 0.0) for emotion in NEGATIVE) / total
+    return sum(probabilities.get(emotion, 0.0) for emotion in NEGATIVE_EMOTIONS) / total

@@ -7,7 +7,7 @@ persisting state pages once, and the robot's face does not flicker on a calm pat
 
 from dataclasses import dataclass
 
-from robot.cognition.weights import BEHAVIOURS
+from robot.vocabulary import BEHAVIOURS
 
 ACTIONS = {"call": "call_nurses", "record": "record_data"}
 

@@ -8,12 +8,18 @@ from django.core.files.base import ContentFile
 from django.db import IntegrityError, transaction
 from django.utils import timezone
 
-from robot import commands
+from robot.link import commands
+from robot.link.protocol import ObservationMessage, ProtocolError
 from robot.models import Observation, Patient, Robot, RobotCommand, RobotSession, Visit
-from robot.perception.voice import SPEECH_FEATURES, level_db, pcm_samples, speech_features
-from robot.protocol import ObservationMessage, ProtocolError
-from robot.queue import enqueue
+from robot.perception.voice import (
+    SPEECH_FEATURES,
+    PcmError,
+    level_db,
+    pcm_samples,
+    speech_features,
+)
 from robot.shedding import shed_backlog
+from robot.task_queue import enqueue
 from robot.tasks import process_observation
 
 
@@ -87,7 +93,10 @@ def store_observation(
     sound_db = message.sound_db
     environment = dict(message.environment)
     if message.pcm is not None:
-        samples = pcm_samples(message.pcm)
+        try:
+            samples = pcm_samples(message.pcm)
+        except PcmError as error:
+            raise ProtocolError("bad_message", str(error), "pcm.samples", message.id) from None
         if sound_db is None:
             sound_db = level_db(samples, settings.ROBOT_MIC_CALIBRATION_DB)
         features = speech_features(samples, message.pcm.rate)

@@ -21,10 +21,10 @@ import numpy as np
 import websockets
 from skimage import data as sample_images
 
-from robot.approach import AVERAGE_FACE_WIDTH_CM
+from robot.behaviour.approach import AVERAGE_FACE_WIDTH_CM
+from robot.link.protocol import PROTOCOL
 from robot.perception.faces import largest_face
-from robot.protocol import PROTOCOL
-from robot.scenarios import FACES, Scenario
+from robot.tooling.scenarios import FACES, Scenario
 
 MIN_BACKOFF_S = 0.5
 MAX_BACKOFF_S = 8.0

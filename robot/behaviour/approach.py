@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 from django.db import transaction
 
-from robot import commands
+from robot.link import commands
 from robot.models import Observation, Robot
 from robot.perception.faces import decode_jpeg, largest_face
 
