@@ -334,6 +334,17 @@ class WeightProfile(models.Model):
         self.clean()
         super().save(*args, **kwargs)
 
+    @classmethod
+    def for_patient(cls, patient) -> "WeightProfile":
+        """The weights in force for a patient: their own, else their ward's, else the global
+        profile (made with the research's defaults if there is none yet)."""
+        profile = (
+            cls.objects.filter(patient=patient).first()
+            or cls.objects.filter(ward_id=patient.ward_id).first()
+            or cls.objects.filter(ward__isnull=True, patient__isnull=True).first()
+        )
+        return profile or cls.objects.create()
+
     @property
     def scope(self) -> str:
         if self.patient_id:
@@ -424,6 +435,11 @@ class Decision(models.Model):
     perception = models.JSONField(help_text="Fused emotion distribution, valence and confidence.")
     memberships = models.JSONField()
     rule_strengths = models.JSONField()
+    reasons = models.JSONField(
+        default=dict,
+        help_text="For each behaviour, the rules that fired for it, as data (rule, strength, "
+        "each condition with its degree).",
+    )
     proposals = models.JSONField(help_text="X_EA, X_FKBS and X_P for each behaviour.")
     weights = models.JSONField()
     appraisal = models.JSONField(help_text="C for each behaviour.")

@@ -159,7 +159,7 @@ def test_every_decision_records_its_inputs_weights_versions_and_timings(visit, b
     assert decision.weight_revision == decision.weight_profile.revision
     assert set(decision.memberships) == {"emotion", "sound", "head"}
     assert len(decision.rule_strengths) == 9
-    assert set(decision.timings_ms) == {"fusion", "fkbs", "appraisal", "selection"}
+    assert set(decision.timings_ms) == {"decision"}
     expected = 0.25 * decision.proposals["ea"]["call"] + 0.5 * decision.proposals["fkbs"]["call"]
     expected += 0.25 * decision.proposals["p"]["call"]
     assert decision.appraisal["call"] == pytest.approx(expected)

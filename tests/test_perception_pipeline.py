@@ -43,7 +43,7 @@ def test_the_astronauts_smile_reaches_the_decision_from_the_server(visit):
     assert server["source"] == "server" and server["model"] == "fer-mini-xception"
     assert client["source"] == "client"
     assert decision.proposals["fkbs"]["call"] < 0.3
-    assert {"decode", "face_detection", "expression", "fusion"} <= set(decision.timings_ms)
+    assert {"decode", "face_detection", "expression", "decision"} <= set(decision.timings_ms)
     assert 0 < observation.environment["light"] < 1
 
 

@@ -8,8 +8,8 @@ from django.urls import reverse
 from dashboard.models import ReplayRun
 from dashboard.workbench import drafts, replay
 from dashboard.workbench import spec as specs
-from robot.cognition.pipeline import facts_for
 from robot.knowledge import rule_bases
+from robot.knowledge.facts import facts_for
 from robot.knowledge.rule_bases import BASELINE_FILE, activate_version, save_version
 from robot.models import Patient, Visit, Ward
 from tests.cognition import START, stream

@@ -1,14 +1,12 @@
 """Replay (backtest): recorded observations re-run through another rule base.
 
-``replay`` is a pure function over observations and a compiled rule base: it does what
-``robot.cognition.pipeline`` did for each decided observation — fusion, the engine, the
-emotion appraisal, the weights the decision used, behaviour selection with hysteresis — on
-the observations' own timestamps, without writing anything. Each visit starts from its
-first observation, as it did live, so with the rule base that decided them the replay
-gives exactly the recorded decisions. ``compare`` sets the two side by side.
+``replay`` runs each visit's decided observations, from the visit's first, through the one
+decision step live decisions use (``robot.cognition.step.decide``), with the weights each
+decision used and the ward's facts, on the observations' own timestamps, writing nothing. So
+with the rule base that decided them it gives exactly the recorded decisions. ``compare`` sets
+the two side by side.
 """
 
-import math
 from collections.abc import Callable, Iterable
 
 from django.db import transaction
@@ -16,25 +14,17 @@ from django.db.models import Q
 from django.utils import timezone
 
 from dashboard.models import ReplayRun
-from robot.behaviour.selection import load_gates, select
+from robot.cognition import step
 from robot.cognition.cognitive_appraisal import Weights
-from robot.cognition.emotion_appraisal import EmotionAppraisal
-from robot.cognition.pipeline import facts_for, fuzzy_inputs, perception_proposals
+from robot.cognition.step import Knowledge, Percept, VisitState
 from robot.knowledge import rule_bases
+from robot.knowledge.facts import facts_for
 from robot.models import Observation, Visit
-from robot.perception.fusion import FusedEmotion, PerceptionError, choose_estimates, fuse
 
 # A call that starts within this many seconds of a recorded one is the same call, moved.
 MOVED_WITHIN_S = 120.0
 MAX_ROWS = 300
 PROGRESS_EVERY = 100
-
-
-def _fused(observation) -> FusedEmotion:
-    try:
-        return fuse(choose_estimates(observation.emotions))
-    except PerceptionError:
-        return FusedEmotion()
 
 
 def replay(
@@ -48,38 +38,24 @@ def replay(
     ``observations`` come ordered by visit, then ts and seq, each with its ``decision`` and
     ``visit.patient``; ``facts(ward_id)`` gives the knowledge facts of a ward.
     """
-    engine = rule_base.engine
-    visit_id, ea, gates = None, None, None
-    ward_facts: dict[int, dict] = {}
+    visit_id, state = None, VisitState()
+    knowledge_of: dict[int, Knowledge] = {}
     for count, observation in enumerate(observations, start=1):
-        decision = observation.decision
         if observation.visit_id != visit_id:
-            visit_id, ea, gates = observation.visit_id, EmotionAppraisal(), load_gates({})
+            visit_id, state = observation.visit_id, VisitState()
         ward_id = observation.visit.patient.ward_id
-        if ward_id not in ward_facts:
-            ward_facts[ward_id] = facts(ward_id)
-        fact = ward_facts[ward_id]
-        ts = observation.ts.timestamp()
-        fused = _fused(observation)
-        inputs = fuzzy_inputs(engine, observation, fused, fact)
-        result = engine.evaluate(inputs["values"], trace=True)
-        x_fkbs = {}
-        for behaviour, (output, _) in rule_bases.BEHAVIOUR_OUTPUTS.items():
-            value = result.outputs[output]
-            x_fkbs[behaviour] = value if math.isfinite(value) else 0.0
-        ea.update(ts, rule_base.evidence(result.strengths), fused.valence, fact)
-        appraisal = Weights(**decision.weights).combine(
-            ea.proposals, x_fkbs, perception_proposals(fused)
-        )
-        selection = select(gates, appraisal, ts, fact)
+        if ward_id not in knowledge_of:
+            knowledge_of[ward_id] = Knowledge(rule_base, facts(ward_id))
+        weights = Weights(**observation.decision.weights)
+        outcome, state = step.decide(Percept.of(observation), state, knowledge_of[ward_id], weights)
         yield {
             "observation": observation.pk,
             "visit": visit_id,
             "ts": observation.ts,
-            "appraisal": appraisal,
-            "actions": selection.actions,
-            "expression": selection.expression,
-            "call_raised": selection.changes.get("call") == "started",
+            "appraisal": outcome.appraisal,
+            "actions": outcome.actions,
+            "expression": outcome.expression,
+            "call_raised": outcome.call_raised,
         }
         if progress and count % PROGRESS_EVERY == 0:
             progress(count)

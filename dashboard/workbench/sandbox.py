@@ -1,19 +1,26 @@
-"""What-if: one evaluation of a draft by the engine, and the appraisal it would lead to.
+"""What-if: one evaluation of a draft by the engine, and the decision it would lead to.
 
-The numbers are the engine's own (``Engine.evaluate(trace=True)``). The appraisal shows the
-state held long enough for the emotion appraisal to settle on the rules' evidence (its
-steady state), with perception proposing from the emotion input and a confidence.
+The numbers of the rules are the engine's own (``Engine.evaluate(trace=True)``). The appraisal
+is the live decision step's (``robot.cognition.step.decide``), run on the same reading held
+second after second until nothing changes any more: the emotion appraisal has settled on the
+rules' evidence and the behaviour gates have opened or closed, as they would for a patient in
+that state for a while. The emotion input is taken as the fused emotion, read with the
+confidence given, so perception proposes from it at that confidence.
 """
 
 import math
 
 from dashboard.workbench import drafts
+from robot.cognition import step
 from robot.cognition.cognitive_appraisal import Weights
-from robot.cognition.pipeline import perception_proposals
+from robot.cognition.step import Knowledge, Percept, VisitState
 from robot.knowledge import rule_bases
 from robot.knowledge.facts import DEFAULT_FACTS
 from robot.perception.fusion import FusedEmotion
-from robot.vocabulary import BEHAVIOURS
+from robot.vocabulary import BEHAVIOURS, EMOTIONS
+
+# A held state settles well within this (the slowest appraisal follows in seconds).
+MOST_HELD_S = 1200
 
 
 def _finite(value: float) -> float | None:
@@ -25,8 +32,22 @@ def perception(valence: float | None, confidence: float) -> FusedEmotion:
     if valence is None:
         return FusedEmotion()
     happy, negative = max(0.0, valence), max(0.0, -valence)
-    distribution = {"happiness": happy, "sadness": negative, "neutral": 1.0 - happy - negative}
+    distribution = dict.fromkeys(EMOTIONS, 0.0)
+    distribution.update(happiness=happy, sadness=negative, neutral=1.0 - happy - negative)
     return FusedEmotion(distribution, confidence, ("face",))
+
+
+def held(percept: Percept, knowledge: Knowledge, weights: Weights) -> step.Outcome:
+    """The decision once ``percept`` has been held long enough that nothing changes."""
+    state = VisitState()
+    outcome = None
+    for second in range(MOST_HELD_S):
+        at = Percept(**{**percept.__dict__, "ts": percept.ts + second})
+        outcome, after = step.decide(at, state, knowledge, weights)
+        if after.appraisal.levels == state.appraisal.levels and after.gates == state.gates:
+            break
+        state = after
+    return outcome
 
 
 def evaluate(spec: dict, inputs: dict, confidence: float = 0.9, weights=None, facts=None) -> dict:
@@ -35,15 +56,22 @@ def evaluate(spec: dict, inputs: dict, confidence: float = 0.9, weights=None, fa
     values = {v.name: float(inputs.get(v.name, (v.minimum + v.maximum) / 2)) for v in engine.inputs}
     result = engine.evaluate(values, trace=True)
     rows = [n for n, r in enumerate(spec["rules"], start=1) if r.get("enabled", True)]
-    x_fkbs = {}
-    for behaviour, (output, _) in rule_bases.BEHAVIOUR_OUTPUTS.items():
-        value = result.outputs[output]
-        x_fkbs[behaviour] = value if math.isfinite(value) else 0.0
-    x_ea = rule_base.evidence(result.strengths)
-    x_p = perception_proposals(perception(values.get("emotion"), confidence))
-    weights = weights or Weights()
     facts = facts or DEFAULT_FACTS
-    appraisal = weights.combine(x_ea, x_fkbs, x_p)
+    weights = weights or Weights()
+    others = {name: value for name, value in values.items() if name not in ("sound", "head")}
+    percept = Percept(
+        ts=0.0,
+        fused=perception(values.get("emotion"), confidence),
+        sound_db=values.get("sound"),
+        head_pitch=values.get("head"),
+        environment=others,
+    )
+    decided = held(percept, Knowledge(rule_base, facts), weights)
+    in_force = {
+        "call": "call_nurses" in decided.actions,
+        "record": "record_data" in decided.actions,
+        "smile": decided.expression == "smile",
+    }
     return {
         "inputs": result.inputs,
         "outputs": {name: _finite(value) for name, value in result.outputs.items()},
@@ -59,9 +87,9 @@ def evaluate(spec: dict, inputs: dict, confidence: float = 0.9, weights=None, fa
         },
         "appraisal": {
             "weights": weights.as_dict(),
-            "proposals": {"ea": x_ea, "fkbs": x_fkbs, "p": x_p},
-            "c": appraisal,
-            "acts": {b: appraisal[b] >= facts[f"{b}.on"] for b in BEHAVIOURS},
+            "proposals": decided.proposals,
+            "c": decided.appraisal,
+            "acts": in_force,
             "thresholds": {b: facts[f"{b}.on"] for b in BEHAVIOURS},
         },
     }

@@ -27,7 +27,7 @@ from dashboard.workbench.forms import (
     WeightsForm,
 )
 from robot.cognition.cognitive_appraisal import WeightsError
-from robot.cognition.pipeline import facts_for
+from robot.knowledge.facts import facts_for
 from robot.models import RuleBaseVersion, WeightChange, WeightProfile
 
 EDIT = "robot.add_rulebaseversion"

@@ -9,7 +9,6 @@ from django.db import transaction
 from dashboard.workbench import audit
 from robot.cognition import learning
 from robot.cognition.cognitive_appraisal import Weights, WeightsError
-from robot.cognition.pipeline import weight_profile_for
 from robot.models import WeightChange, WeightProfile
 
 
@@ -37,7 +36,7 @@ def profile_for(by, ward=None, patient=None) -> WeightProfile:
     if existing:
         return existing
     if patient is not None:
-        current = weight_profile_for(patient).weights
+        current = WeightProfile.for_patient(patient).weights
     else:
         current = global_profile().weights
     profile = WeightProfile(ward=ward, patient=patient)

@@ -5,6 +5,7 @@ stops when C stays at or below ``off`` for ``hold_off``. So one noisy frame page
 persisting state pages once, and the robot's face does not flicker on a calm patient.
 """
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 from robot.vocabulary import BEHAVIOURS
@@ -49,7 +50,7 @@ def dump_gates(gates: dict[str, Gate]) -> dict:
 
 
 def select(
-    gates: dict[str, Gate], appraisal: dict[str, float], ts: float, facts: dict
+    gates: dict[str, Gate], appraisal: dict[str, float], ts: float, facts: Mapping[str, float]
 ) -> Selection:
     changes = {}
     for behaviour in BEHAVIOURS:

@@ -43,3 +43,9 @@ class Weights:
         self, x_ea: dict[str, float], x_fkbs: dict[str, float], x_p: dict[str, float]
     ) -> dict[str, float]:
         return {d: self.ea * x_ea[d] + self.fkbs * x_fkbs[d] + self.p * x_p[d] for d in BEHAVIOURS}
+
+
+def perception_proposals(confidence: float, negative: float, happiness: float) -> dict[str, float]:
+    """X_P: what perception alone suggests, scaled by how sure it is: call for the negative
+    emotions' share, record whenever it reads the patient, smile for happiness."""
+    return {"call": confidence * negative, "record": confidence, "smile": confidence * happiness}

@@ -9,9 +9,12 @@ own; a gap without observations only decays, so one frame after a pause is still
 """
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from robot.vocabulary import BEHAVIOURS
+
+SETTLED = 1e-12
 
 
 @dataclass
@@ -30,7 +33,7 @@ class EmotionAppraisal:
         return {"levels": dict(self.levels), "valence": self.valence, "ts": self.ts}
 
     def update(
-        self, ts: float, evidence: dict[str, float], valence: float | None, facts: dict
+        self, ts: float, evidence: dict[str, float], valence: float | None, facts: Mapping
     ) -> None:
         elapsed = 0.0 if self.ts is None else max(0.0, ts - self.ts)
         step = min(elapsed, facts["ea.max_step"])
@@ -63,4 +66,6 @@ class EmotionAppraisal:
 def _follow(level: float, target: float, step: float, gap: float, tau: float) -> float:
     level *= math.exp(-gap / tau)
     keep = math.exp(-step / tau)
-    return keep * level + (1.0 - keep) * target
+    followed = keep * level + (1.0 - keep) * target
+    # Settled: without this the lag stops a rounding error short of its target for ever.
+    return target if abs(followed - target) < SETTLED else followed

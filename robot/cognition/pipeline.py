@@ -8,7 +8,6 @@ hope, guarantees it).
 """
 
 import logging
-import math
 import time
 
 from django.db import transaction
@@ -16,65 +15,13 @@ from django.db import transaction
 from robot import events
 from robot.behaviour.actions import commands_for_decision
 from robot.behaviour.recording import keep_or_discard_frame
-from robot.behaviour.selection import dump_gates, load_gates, select
-from robot.cognition.emotion_appraisal import EmotionAppraisal
-from robot.knowledge.facts import merge_facts
-from robot.knowledge.rule_bases import BEHAVIOUR_OUTPUTS, active_rule_base
-from robot.models import AppraisalState, Decision, KnowledgeFact, Observation, WeightProfile
-from robot.perception.fusion import FusedEmotion, PerceptionError, choose_estimates, fuse
-from robot.vocabulary import USER_ACTIONS
+from robot.cognition import step
+from robot.cognition.step import Knowledge, Percept, VisitState
+from robot.knowledge.facts import facts_for
+from robot.knowledge.rule_bases import active_rule_base
+from robot.models import AppraisalState, Decision, Observation, WeightProfile
 
 logger = logging.getLogger(__name__)
-
-
-def facts_for(ward_id: int) -> dict[str, float]:
-    rows = KnowledgeFact.objects.filter(ward__isnull=True).values_list("key", "value")
-    overrides = dict(rows)
-    overrides.update(KnowledgeFact.objects.filter(ward_id=ward_id).values_list("key", "value"))
-    return merge_facts(overrides)
-
-
-def weight_profile_for(patient) -> WeightProfile:
-    """The patient's own weights, else their ward's, else the global default."""
-    profile = (
-        WeightProfile.objects.filter(patient=patient).first()
-        or WeightProfile.objects.filter(ward_id=patient.ward_id).first()
-        or WeightProfile.objects.filter(ward__isnull=True, patient__isnull=True).first()
-    )
-    return profile or WeightProfile.objects.create()
-
-
-def fuzzy_inputs(engine, observation: Observation, fused: FusedEmotion, facts: dict) -> dict:
-    """The engine's inputs from the observation; an unmeasured one takes its resting value."""
-    measured = {
-        "emotion": fused.valence,
-        "sound": observation.sound_db,
-        "head": observation.head_pitch,
-    }
-    for name, value in observation.environment.items():
-        if isinstance(value, int | float) and not isinstance(value, bool):
-            measured.setdefault(name, value)
-    # The user's action reaches rules as inputs named action_<action>: 1 when doing it, else 0.
-    if observation.user_action:
-        for action in USER_ACTIONS:
-            measured[f"action_{action}"] = float(action == observation.user_action)
-    values, missing = {}, []
-    for variable in engine.inputs:
-        value = measured.get(variable.name)
-        if value is None or not math.isfinite(value):
-            missing.append(variable.name)
-            value = facts.get(f"rest.{variable.name}", (variable.minimum + variable.maximum) / 2)
-        values[variable.name] = float(value)
-    return {"values": values, "missing": missing}
-
-
-def perception_proposals(fused: FusedEmotion) -> dict[str, float]:
-    """X_P: what perception alone suggests, scaled by how sure it is."""
-    return {
-        "call": fused.confidence * fused.negative,
-        "record": fused.confidence,
-        "smile": fused.confidence * fused.distribution.get("happiness", 0.0),
-    }
 
 
 def refuse(observation: Observation, reason: str) -> None:
@@ -119,80 +66,41 @@ def decide(observation_id: int, perceived=None) -> Decision | None:
 
 def _decide(observation: Observation, state: AppraisalState, perceived=None) -> Decision:
     timings = dict(perceived.timings_ms) if perceived else {}
-    clock = time.perf_counter()
-
-    def lap(stage: str) -> None:
-        nonlocal clock
-        now = time.perf_counter()
-        timings[stage] = round((now - clock) * 1000, 3)
-        clock = now
-
     visit = observation.visit
     patient = visit.patient
-    ts = observation.ts.timestamp()
-    facts = facts_for(patient.ward_id)
     if perceived is not None:
         perceived.apply(observation)
         observation.save(update_fields=["emotions", "environment", "head_pitch", "user_action"])
-    try:
-        fused = fuse(choose_estimates(observation.emotions))
-    except PerceptionError as error:
-        # A bad estimate is kept out of the decision, and the decision says so.
-        logger.warning("observation %s: emotion estimate ignored: %s", observation.pk, error)
-        fused = FusedEmotion()
-    lap("fusion")
-
-    rule_base = active_rule_base()
-    inputs = fuzzy_inputs(rule_base.engine, observation, fused, facts)
-    result = rule_base.engine.evaluate(inputs["values"], trace=True)
-    x_fkbs = {}
-    for behaviour, (output, _) in BEHAVIOUR_OUTPUTS.items():
-        value = result.outputs[output]
-        x_fkbs[behaviour] = value if math.isfinite(value) else 0.0
-    evidence = rule_base.evidence(result.strengths)
-    lap("fkbs")
-
-    stored = state.state or {}
-    ea = EmotionAppraisal.from_state(stored.get("ea", {}))
-    ea.update(ts, evidence, fused.valence, facts)
-    x_ea = ea.proposals
-    x_p = perception_proposals(fused)
-    profile = weight_profile_for(patient)
-    weights = profile.weights
-    appraisal = weights.combine(x_ea, x_fkbs, x_p)
-    lap("appraisal")
-
-    gates = load_gates(stored.get("gates", {}))
-    selection = select(gates, appraisal, ts, facts)
-    state.state = {"ea": ea.to_state(), "gates": dump_gates(gates)}
+    started = time.perf_counter()
+    profile = WeightProfile.for_patient(patient)
+    knowledge = Knowledge(active_rule_base(), facts_for(patient.ward_id))
+    outcome, after = step.decide(
+        Percept.of(observation), VisitState.from_json(state.state), knowledge, profile.weights
+    )
+    timings["decision"] = round((time.perf_counter() - started) * 1000, 3)
+    state.state = after.to_json()
     state.last_ts = observation.ts
     state.save(update_fields=["state", "last_ts"])
-    lap("selection")
-
     decision = Decision.objects.create(
         observation=observation,
         visit=visit,
         patient=patient,
         robot=observation.robot,
         ts=observation.ts,
-        inputs={**inputs, "defaulted": sorted(result.defaulted)},
-        perception={**fused.as_dict(), **(perceived.record() if perceived else {})},
-        memberships=result.memberships,
-        rule_strengths=[
-            {"rule": number, "text": text, "strength": strength}
-            for number, (text, strength) in enumerate(
-                zip(result.rules, result.strengths, strict=True), start=1
-            )
-        ],
-        proposals={"ea": x_ea, "fkbs": x_fkbs, "p": x_p},
-        weights=weights.as_dict(),
-        appraisal=appraisal,
-        affect=ea.affect,
-        actions=selection.actions,
-        expression=selection.expression,
-        call_raised=selection.changes.get("call") == "started",
-        changes=selection.changes,
-        rule_base_id=rule_base.version_id,
+        inputs=outcome.inputs,
+        perception={**outcome.perception, **(perceived.summary() if perceived else {})},
+        memberships=outcome.memberships,
+        rule_strengths=outcome.rule_strengths,
+        reasons=outcome.reasons,
+        proposals=outcome.proposals,
+        weights=outcome.weights,
+        appraisal=outcome.appraisal,
+        affect=outcome.affect,
+        actions=outcome.actions,
+        expression=outcome.expression,
+        call_raised=outcome.call_raised,
+        changes=outcome.changes,
+        rule_base_id=knowledge.rule_base.version_id,
         weight_profile=profile,
         weight_revision=profile.revision,
         timings_ms=timings,

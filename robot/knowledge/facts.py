@@ -4,6 +4,8 @@ The defaults below are the product's; a ``KnowledgeFact`` row (global, or for on
 replaces one of them without a release. Times are in seconds of the robot's own clock.
 """
 
+from robot.models import KnowledgeFact
+
 DEFAULT_FACTS: dict[str, float] = {
     # Behaviour selection: start above `on` held `hold_on` s, stop below `off` held `hold_off` s.
     "call.on": 0.45,
@@ -45,3 +47,11 @@ def merge_facts(overrides: dict) -> dict[str, float]:
             raise FactError(f"knowledge fact {key} must be a number, not {value!r}")
         facts[key] = float(value)
     return facts
+
+
+def facts_for(ward_id: int | None) -> dict[str, float]:
+    """The facts in force on a ward: the defaults, the global overrides, then the ward's."""
+    overrides = dict(KnowledgeFact.objects.filter(ward__isnull=True).values_list("key", "value"))
+    if ward_id is not None:
+        overrides.update(KnowledgeFact.objects.filter(ward_id=ward_id).values_list("key", "value"))
+    return merge_facts(overrides)

@@ -14,6 +14,7 @@ from django.core.exceptions import ValidationError
 from django.db import transaction
 
 import fkbs
+from fkbs import rules as fkbs_rules
 from robot.models import RuleBaseVersion
 
 BASELINE_FILE = Path(settings.BASE_DIR) / "rules" / "rna_baseline.fcl"
@@ -42,6 +43,47 @@ class CompiledRuleBase:
             behaviour: max((strengths[i] for i in rules), default=0.0)
             for behaviour, rules in self.evidence_rules.items()
         }
+
+    def reasons(self, memberships: dict, strengths: list[float]) -> dict[str, list[dict]]:
+        """For each behaviour, the rules that fired for it, strongest first, as data: the rule's
+        number, its strength and each condition with the degree its input met it. What a nurse
+        reads as the reason for a call is put into words from this (never from rule text)."""
+        reasons = {}
+        for behaviour, rules in self.evidence_rules.items():
+            fired: list[dict] = [
+                {
+                    "rule": index + 1,
+                    "strength": strengths[index],
+                    "when": [
+                        {
+                            **condition,
+                            "degree": memberships[condition["variable"]][condition["term"]],
+                        }
+                        for condition in conditions_of(self.engine.rules[index].antecedent)
+                    ],
+                }
+                for index in rules
+                if strengths[index] > 0
+            ]
+            reasons[behaviour] = sorted(fired, key=lambda reason: -reason["strength"])
+        return reasons
+
+
+def conditions_of(node, negated: bool = False) -> list[dict]:
+    """The propositions of a rule's antecedent, left to right: variable, term, hedges, and
+    whether a NOT applies to it."""
+    if isinstance(node, fkbs_rules.Proposition):
+        return [
+            {
+                "variable": node.variable,
+                "term": node.term,
+                "hedges": list(node.hedges),
+                "negated": negated,
+            }
+        ]
+    if isinstance(node, fkbs_rules.Not):
+        return conditions_of(node.operand, not negated)
+    return [condition for operand in node.operands for condition in conditions_of(operand, negated)]
 
 
 def compile_rule_base(fcl_text: str, version_id: int = 0) -> CompiledRuleBase:

@@ -68,7 +68,7 @@ class Perceived:
     def user_action(self) -> str:
         return self.activity.get("action", "")
 
-    def record(self) -> dict:
+    def summary(self) -> dict:
         """What the decision keeps of it: the frame's reading, how the action was read and
         the head's movement."""
         kept = {"frame": self.frame, "activity": self.activity, "gesture": self.gesture_features}

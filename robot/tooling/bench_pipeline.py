@@ -62,7 +62,7 @@ TARGETS_MS = {"frame_to_command": 150.0, "frame_to_alert": 250.0}
 CAPACITY_P95_MS = 500.0
 # The decision's own timings (timings_ms), in the order a frame goes through them.
 PERCEPTION_STAGES = ["decode", "face_detection", "expression", "head_pitch", "identity"]
-COGNITION_STAGES = ["fusion", "fkbs", "appraisal", "selection"]
+COGNITION_STAGES = ["decision"]
 # Figures from fewer samples than this say little about a p95.
 FEW_SAMPLES = 20
 
