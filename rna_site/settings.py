@@ -253,7 +253,7 @@ else:
     CELERY_RESULT_BACKEND = REDIS_URL
 CELERY_TASK_ALWAYS_EAGER = TASKS_IN_PROCESS
 # Most frames one perception task reads together: its own and the next waiting frame of each
-# other robot, their faces in one pass of the network (robot.batching); 1 reads each alone.
+# other robot, their faces in one pass of the network (robot.pipeline); 1 reads each alone.
 # It pays where one reader serves many robots (in process, or one GPU worker); several CPU
 # worker processes are better left to read in parallel (README, Perception).
 PERCEPTION_BATCH = env_int("RNA_PERCEPTION_BATCH", 8 if TASKS_IN_PROCESS else 1, minimum=1)

@@ -157,6 +157,13 @@ class Visit(models.Model):
             f"{self.robot.name} with {self.patient.full_name} from {self.started_at:%Y-%m-%d %H:%M}"
         )
 
+    def save(self, *args, **kwargs) -> None:
+        new = self._state.adding
+        super().save(*args, **kwargs)
+        if new:
+            # The workers claim a visit by its memory row, so every visit has one from the start.
+            VisitState.objects.get_or_create(visit=self)
+
     def get_recording_url(self) -> str:
         return reverse("dashboard-recording", args=[self.patient_id, self.pk])
 
@@ -243,6 +250,9 @@ class Observation(models.Model):
     environment = models.JSONField(default=dict, blank=True)
     frame = models.FileField(upload_to="frames/%Y/%m/%d/", blank=True)
     frame_kind = models.CharField(max_length=5, blank=True, help_text="face crop or whole frame")
+    # A PCM chunk as the robot sent it, kept only until perception has read its level and
+    # prosody: the sound itself is never kept.
+    audio = models.FileField(upload_to="audio/%Y/%m/%d/", blank=True)
     status = models.CharField(max_length=10, choices=Status.choices, default=Status.PENDING)
     # Why it was refused or shed, in words.
     refusal = models.CharField(max_length=200, blank=True)
@@ -251,11 +261,11 @@ class Observation(models.Model):
         ordering = ["ts", "seq"]
         indexes = [
             models.Index(fields=["visit", "ts"]),
-            # Shedding looks up a robot's waiting frames at every frame: keep that lookup small.
+            # The workers look up the visits with waiting frames at every turn: keep it small.
             models.Index(
-                fields=["robot", "ts"],
+                fields=["visit", "ts"],
                 condition=models.Q(status="pending"),
-                name="observation_pending_by_robot",
+                name="observation_pending_by_visit",
             ),
         ]
         permissions = [("view_recording", "Can see and play the recorded frames of visits")]
@@ -409,15 +419,29 @@ class KnowledgeFact(models.Model):
         return f"{self.key} = {self.value!r}" + (f" on {self.ward}" if self.ward_id else "")
 
 
-class AppraisalState(models.Model):
-    """The emotion appraisal's memory of one visit: what it has integrated so far."""
+class VisitState(models.Model):
+    """What the robot remembers of one visit between frames: the decision's memory (the emotion
+    appraisal and the behaviour gates), perception's (the last frames' faces and the recent
+    sound levels), and when the workers last served the visit (overload is shared fairly).
 
-    visit = models.OneToOneField(Visit, on_delete=models.CASCADE, related_name="appraisal")
+    Its row is the visit's lock: one worker at a time reads and decides a visit's frames.
+    """
+
+    visit = models.OneToOneField(Visit, on_delete=models.CASCADE, related_name="state")
     last_ts = models.DateTimeField(null=True, blank=True)
-    state = models.JSONField(default=dict)
+    state = models.JSONField(default=dict, help_text="The decision step's memory of the visit.")
+    perception = models.JSONField(
+        default=dict, help_text="Perception's memory: recent frames' readings and sound levels."
+    )
+    served_at = models.DateTimeField(
+        null=True, blank=True, help_text="When a worker last decided a frame of the visit."
+    )
+
+    class Meta:
+        indexes = [models.Index(fields=["served_at"])]
 
     def __str__(self) -> str:
-        return f"appraisal of {self.visit}"
+        return f"memory of {self.visit}"
 
 
 class Decision(models.Model):

@@ -8,7 +8,7 @@ wait for ever and its patient's readings would never reach a decision.
 
 The beat calls ``requeue_stranded`` every ``STRANDED_AFTER_S``: each observation still waiting
 that long after it was stored gets a new task. A task sent twice is harmless: the second finds
-the observation decided and ends (robot.batching). Shedding keeps at most a few observations
+the observation decided and ends (robot.pipeline). Shedding keeps at most a few observations
 of each robot waiting, so the sweep stays small even after a long outage; and one older than
 what its visit has already decided is refused by cognition, which says why.
 """

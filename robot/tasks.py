@@ -7,15 +7,12 @@ from celery import shared_task
 from django.db import DatabaseError
 from django.utils import timezone
 
-from robot.batching import BeingRead, read_and_decide
+from robot import pipeline
 from robot.behaviour.recording import purge_expired
 from robot.recovery import requeue_stranded
+from robot.task_queue import enqueue
 
 logger = logging.getLogger(__name__)
-
-# A batch is read and decided in well under a second; its frames' own tasks look again then.
-BEING_READ_RETRY_S = 1.0
-BEING_READ_RETRIES = 10
 
 
 @shared_task(name="robot.ping")
@@ -26,7 +23,6 @@ def ping() -> dict:
 
 @shared_task(
     name="robot.perception.process_observation",
-    bind=True,
     acks_late=True,
     reject_on_worker_lost=True,
     autoretry_for=(DatabaseError,),
@@ -35,19 +31,14 @@ def ping() -> dict:
     retry_backoff_max=10,
     retry_jitter=True,
 )
-def process_observation(self, observation_id: int) -> int | None:
-    """Perceive and decide one stored observation, with other robots' waiting frames beside it
-    (robot.batching); safe to run again (acks_late).
+def process_observation(observation_id: int) -> int | None:
+    """Serve a round of the visits' turns while the observation waits (robot.pipeline); safe to
+    run again (acks_late). Runs again itself, behind the others, while its observation waits.
 
-    A shed observation (robot.shedding) ends here at once, with no decision.
+    A shed or decided observation ends here at once.
     """
     try:
-        decision = read_and_decide(observation_id)
-    except BeingRead as busy:
-        # Another worker's batch is deciding it: look again once that batch is done.
-        raise self.retry(
-            exc=busy, countdown=BEING_READ_RETRY_S, max_retries=BEING_READ_RETRIES
-        ) from busy
+        decision, waiting = pipeline.run(observation_id)
     except DatabaseError as error:
         # Nothing of the decision was kept (one transaction); the retry decides it afresh.
         logger.warning(
@@ -56,6 +47,10 @@ def process_observation(self, observation_id: int) -> int | None:
             (str(error).strip() or type(error).__name__).splitlines()[0],
         )
         raise
+    if waiting:
+        enqueue(process_observation, observation_id)
+        # In process the next run may already have decided it.
+        decision = pipeline.decision_of(observation_id)
     return decision.pk if decision else None
 
 

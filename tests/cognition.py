@@ -2,8 +2,9 @@
 
 import datetime
 
-from robot.cognition.pipeline import decide
 from robot.models import Observation
+from robot.perception.reader import perceive_batch
+from robot.pipeline import decide
 
 START = datetime.datetime(2026, 12, 1, 9, 0, tzinfo=datetime.UTC)
 
@@ -40,3 +41,8 @@ def stream(visit, start: float, stop: float, fps: float = 5.0, **reading):
         observation = observe(visit, start + frame / fps, **reading)
         decisions.append(decide(observation.pk))
     return decisions
+
+
+def perceive(observation_id: int):
+    """What perception reads in one stored observation of a visit seen for the first time."""
+    return perceive_batch([(Observation.objects.get(pk=observation_id), None)])[0]

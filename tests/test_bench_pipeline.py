@@ -82,7 +82,7 @@ def test_the_embedded_benchmark_streams_and_writes_a_full_report(tmp_path):
     assert report["counts"]["frames_sent"] > 0
     assert report["counts"]["decided"] > 0
     assert report["end_to_end_ms"]["frame_to_decided"]["n"] == report["counts"]["decided"]
-    assert {"robot -> stored", "  face_detection", "  fkbs"} <= set(report["stages_ms"])
+    assert {"robot -> stored", "  face_detection", "  decision"} <= set(report["stages_ms"])
     assert {"shed", "refused", "still_waiting"} <= set(report["counts"])
     assert set(report["dropped"]) == {"not_stored", "robot_errors", "reasons", "drained"}
     assert report["throughput_per_s"]["frames_sent"] > 0

@@ -3,8 +3,8 @@
 import pytest
 
 from robot.cognition.explain import explain
-from robot.cognition.pipeline import decide
 from robot.models import Decision, Observation
+from robot.pipeline import decide
 from tests.cognition import observe, stream
 
 pytestmark = pytest.mark.django_db

@@ -10,11 +10,11 @@ from hypothesis import strategies as st
 from dashboard.workbench import replay
 from robot.cognition import step
 from robot.cognition.cognitive_appraisal import Weights
-from robot.cognition.pipeline import decide
 from robot.cognition.step import Knowledge, Percept, VisitState
 from robot.knowledge.facts import DEFAULT_FACTS, facts_for
 from robot.knowledge.rule_bases import BASELINE_FILE, compile_rule_base
 from robot.models import Observation, Visit
+from robot.pipeline import decide
 from tests.cognition import START
 
 pytestmark = pytest.mark.django_db

@@ -29,7 +29,7 @@ from rna_site.celery import app as rna_app
 from rna_site.celery import create_app
 from robot.events import ward_group
 from robot.link import commands
-from robot.models import AppraisalState, Decision, Observation, Robot, RobotCommand, RobotSession
+from robot.models import Decision, Observation, Robot, RobotCommand, RobotSession, VisitState
 from robot.tooling import bench_pipeline
 from robot.tooling.scenarios import SCENARIOS
 from robot.tooling.simulator import SimulatedRobot
@@ -138,7 +138,7 @@ def decided_exactly_once(observation):
     decision = Decision.objects.get(observation=observation)
     assert Observation.objects.get(pk=observation.pk).status == "decided"
     assert decision.call_raised
-    assert AppraisalState.objects.get(visit=observation.visit).last_ts == observation.ts
+    assert VisitState.objects.get(visit=observation.visit).last_ts == observation.ts
     assert RobotCommand.objects.filter(decision=decision, name="speak").count() == 1
     return decision
 
@@ -151,7 +151,7 @@ def test_a_worker_killed_mid_decision_leaves_it_to_the_next_worker_exactly_once(
     log = tmp_path / "workers.log"
     with transaction.atomic():
         # The visit's appraisal is held, so the worker stops inside its decision.
-        AppraisalState.objects.select_for_update().get(visit=visit)
+        VisitState.objects.select_for_update().get(visit=visit)
         with worker_process(url, ["perception"], log, "doomed") as doomed:
             worker_ready(app, "doomed")
             app.send_task("robot.perception.process_observation", args=[observation.pk])

@@ -4,7 +4,6 @@ import pytest
 from django.core.exceptions import ValidationError
 from django.db import IntegrityError, transaction
 
-from robot.cognition.pipeline import decide
 from robot.knowledge.rule_bases import (
     BASELINE_FILE,
     activate_version,
@@ -13,6 +12,7 @@ from robot.knowledge.rule_bases import (
     save_version,
 )
 from robot.models import RuleBaseVersion
+from robot.pipeline import decide
 from tests.cognition import observe
 
 pytestmark = pytest.mark.django_db

@@ -13,8 +13,8 @@ from django.utils import timezone
 from dashboard.models import WardMembership
 from dashboard.roles import NURSE, assign_role
 from robot.cognition.explain import explain
-from robot.cognition.pipeline import decide
 from robot.models import Observation, Visit, Ward
+from robot.pipeline import decide
 from robot.tooling.simulator import FaceCamera
 from tests.browser import expect, start_chromium, stop_chromium
 from tests.cognition import FACES

@@ -70,11 +70,29 @@ async def test_in_process_a_stored_observation_reaches_the_ward_socket(settings,
 @pytest.mark.services
 @pytest.mark.django_db(transaction=True)
 def test_a_real_celery_worker_on_redis_turns_observations_into_decisions(redis_url, visit):
-    observations = [observe(visit, t / 5, face="distressed") for t in range(15)]
     with real_worker(redis_url, ["perception"]) as app:
         task = app.tasks["robot.perception.process_observation"]
-        results = [task.apply_async(args=[o.pk]) for o in observations]
-        decision_ids = [result.get(timeout=30) for result in results]
+        decision_ids = []
+        for t in range(15):
+            # As a robot streams: each frame stored and sent to the worker in its turn.
+            observation = observe(visit, t / 5, face="distressed")
+            decision_ids.append(task.apply_async(args=[observation.pk]).get(timeout=30))
     assert len(set(decision_ids)) == 15
     assert Observation.objects.filter(status=Observation.Status.DECIDED).count() == 15
     assert Decision.objects.filter(call_raised=True).count() == 1
+
+
+@pytest.mark.services
+@pytest.mark.django_db(transaction=True)
+def test_a_backlog_on_a_real_worker_is_read_from_its_newest_frames_and_every_task_ends(
+    redis_url, visit
+):
+    backlog = [observe(visit, t / 5, face="distressed") for t in range(15)]
+    with real_worker(redis_url, ["perception"]) as app:
+        task = app.tasks["robot.perception.process_observation"]
+        results = [task.apply_async(args=[o.pk]) for o in backlog]
+        decision_ids = [result.get(timeout=30) for result in results]
+    statuses = [Observation.objects.get(pk=o.pk).status for o in backlog]
+    # Three seconds behind: the oldest were shed, the newest second decided, each once.
+    assert statuses == ["shed"] * 10 + ["decided"] * 5
+    assert decision_ids[:10] == [None] * 10 and len(set(decision_ids[10:])) == 5

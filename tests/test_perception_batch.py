@@ -9,13 +9,12 @@ import threading
 
 import pytest
 from django.core.files.base import ContentFile
-from django.db import close_old_connections, connection
+from django.db import close_old_connections, connection, transaction
 
-from robot import events
-from robot.batching import BeingRead, read_and_decide, reading_together
-from robot.models import Decision, Observation, Patient, Robot, Visit
+from robot import events, pipeline
+from robot.models import Decision, Observation, Patient, Robot, Visit, VisitState
+from robot.perception.reader import Frame, perceive_frame, perceive_frames
 from robot.perception.registry import active_expression_model
-from robot.perception.worker import Frame, perceive_frame, perceive_frames
 from robot.tasks import process_observation
 from robot.tooling.simulator import FaceCamera
 from tests.cognition import observe
@@ -131,6 +130,10 @@ def test_frames_without_a_face_or_unreadable_keep_their_place_in_the_batch():
     assert read[1].face is None and "not a decodable JPEG" in read[1].frame["message"]
 
 
+def read_and_decide(observation_id: int):
+    return pipeline.run(observation_id)[0]
+
+
 def test_only_each_other_robots_next_frame_joins_and_visits_stay_in_order(visit, ward):
     second = visit_of_another_robot(ward, 2)
     mine_first = waiting_frame(visit, 0.0, CAMERA.jpeg(60))
@@ -152,25 +155,28 @@ def test_only_each_other_robots_next_frame_joins_and_visits_stay_in_order(visit,
     assert not Observation.objects.filter(status="refused").exists()
 
 
-def test_an_observation_without_a_frame_is_not_taken_into_a_batch(visit, ward):
+def test_a_visit_waiting_without_a_frame_is_served_in_the_round_without_a_network_pass(
+    visit, ward, network_passes
+):
     mine = waiting_frame(visit, 0.0, CAMERA.jpeg(60))
     sound_only = waiting_frame(visit_of_another_robot(ward, 2), 0.05)
     read_and_decide(mine.pk)
-    assert (status(mine), status(sound_only)) == ("decided", "pending")
+    assert (status(mine), status(sound_only)) == ("decided", "decided")
+    assert network_passes == [1]
 
 
 def test_the_batch_holds_at_most_the_configured_frames(ward_of_three, settings, network_passes):
     _, frames = ward_of_three
     settings.PERCEPTION_BATCH = 2
     read_and_decide(frames[0].pk)
-    # The oldest waiting of the others joins first.
+    # The visits served longest ago (here: never, in the order they began) join first.
     assert [status(o) for o in frames] == ["decided", "decided", "pending"]
     settings.PERCEPTION_BATCH = 1
     read_and_decide(frames[2].pk)
     assert network_passes == [2, 1]
 
 
-def test_a_frame_that_fails_in_the_batch_is_left_to_its_own_task(ward_of_three):
+def test_a_frame_that_fails_in_the_batch_is_refused_alone_with_the_reason(ward_of_three):
     visits, frames = ward_of_three
     failing_visit = visits[1].pk
 
@@ -184,20 +190,25 @@ def test_a_frame_that_fails_in_the_batch_is_left_to_its_own_task(ward_of_three):
     finally:
         events.decision_made.disconnect(fail_for_one_visit)
     assert decision.observation_id == frames[0].pk
-    assert [status(o) for o in frames] == ["decided", "pending", "decided"]
+    assert [status(o) for o in frames] == ["decided", "refused", "decided"]
     assert not Decision.objects.filter(visit_id=failing_visit).exists()
-    # Its own task decides it once the fault is gone.
-    assert process_observation.apply(args=[frames[1].pk]).get() is not None
-    assert status(frames[1]) == "decided"
+    refused = Observation.objects.get(pk=frames[1].pk)
+    assert refused.refusal.startswith("could not be decided: RuntimeError: a listener")
+    # Its visit goes on: the robot's next frame is decided.
+    later = waiting_frame(visits[1], 0.4, CAMERA.jpeg(60))
+    assert process_observation.apply(args=[later.pk]).get() is not None
 
 
-def _hold_in_another_worker(observation, inside, release, batch_size=8, failing=False):
-    """Hold ``observation``'s batch open in a thread, as another worker reading it would."""
+def _hold_in_another_worker(visits, inside, release, failing=False):
+    """Hold the visits' turns open in a thread, as another worker reading them would."""
 
     def hold():
         try:
-            with reading_together(observation.pk, batch_size) as batch:
-                inside.append(batch)
+            with transaction.atomic():
+                locked = list(
+                    VisitState.objects.select_for_update().filter(visit__in=visits).order_by("pk")
+                )
+                inside.append([state.visit_id for state in locked])
                 release.wait(timeout=30)
                 if failing:
                     raise RuntimeError("the worker died")
@@ -209,11 +220,21 @@ def _hold_in_another_worker(observation, inside, release, batch_size=8, failing=
     return threading.Thread(target=hold)
 
 
+def _in_a_worker(observation):
+    def work():
+        try:
+            read_and_decide(observation.pk)
+        finally:
+            close_old_connections()
+
+    return threading.Thread(target=work)
+
+
 @pytest.fixture
 def waits_fail_fast():
     """On PostgreSQL, a wait for a lock fails after 5 s instead of hanging the test."""
     if connection.vendor != "postgresql":
-        pytest.skip("row and advisory locks that others pass over are PostgreSQL's")
+        pytest.skip("row locks that others pass over are PostgreSQL's")
     with connection.cursor() as cursor:
         cursor.execute("SET lock_timeout = '5s'")
     yield
@@ -223,43 +244,47 @@ def waits_fail_fast():
 
 @pytest.mark.services
 @pytest.mark.django_db(transaction=True)
-def test_a_frame_another_worker_is_reading_is_passed_over(ward_of_three, waits_fail_fast):
-    _, frames = ward_of_three
+def test_a_visit_another_worker_is_reading_is_passed_over(ward_of_three, waits_fail_fast):
+    visits, frames = ward_of_three
     inside, release = [], threading.Event()
-    worker = _hold_in_another_worker(frames[1], inside, release, batch_size=1)
+    worker = _hold_in_another_worker([visits[1]], inside, release)
     worker.start()
     try:
         while not inside and worker.is_alive():
             worker.join(timeout=0.05)
-        assert inside[0] == [frames[1].pk]
+        assert inside[0] == [visits[1].pk]
         read_and_decide(frames[0].pk)
         statuses = [status(o) for o in frames]
     finally:
         release.set()
         worker.join(timeout=30)
-    # Robot 2's frame is the other worker's; this one took robot 3's with its own.
+    # Robot 2's visit is the other worker's; this one took robot 3's with its own.
     assert statuses == ["decided", "pending", "decided"]
 
 
 @pytest.mark.services
 @pytest.mark.django_db(transaction=True)
-def test_a_frames_own_task_does_not_wait_for_the_batch_reading_it(ward_of_three, waits_fail_fast):
-    _, frames = ward_of_three
+def test_a_frames_own_task_waits_for_the_worker_holding_its_visit_and_then_reads_it(
+    ward_of_three, waits_fail_fast
+):
+    visits, frames = ward_of_three
     inside, release = [], threading.Event()
-    worker = _hold_in_another_worker(frames[0], inside, release, failing=True)
+    worker = _hold_in_another_worker(visits, inside, release, failing=True)
     worker.start()
+    waiting = _in_a_worker(frames[1])
     try:
         while not inside and worker.is_alive():
             worker.join(timeout=0.05)
-        assert inside[0] == [o.pk for o in frames]
-        with pytest.raises(BeingRead, match="being read by another worker"):
-            read_and_decide(frames[1].pk)
+        assert inside[0] == [v.pk for v in visits]
+        waiting.start()
+        waiting.join(timeout=1)
+        # Nothing else to take: it waits for the visit rather than spinning.
+        assert waiting.is_alive()
     finally:
         release.set()
         worker.join(timeout=30)
-    # That worker died before deciding: the frame waits, and its own task's retry reads it.
-    assert status(frames[1]) == "pending"
-    assert read_and_decide(frames[1].pk) is not None
+        waiting.join(timeout=30)
+    # That worker died before deciding: the waiting task read the frame.
     assert status(frames[1]) == "decided"
 
 
@@ -279,21 +304,12 @@ def test_a_robots_next_frame_waits_while_another_worker_reads_its_earlier_one(
             inside.set()
             release.wait(timeout=30)
 
-    def in_a_worker(observation):
-        def work():
-            try:
-                read_and_decide(observation.pk)
-            finally:
-                close_old_connections()
-
-        return threading.Thread(target=work)
-
     events.decision_made.connect(hold_the_first_decision_open)
-    batch, next_frame = in_a_worker(mine), in_a_worker(theirs_next)
+    batch, next_frame = _in_a_worker(mine), _in_a_worker(theirs_next)
     try:
         batch.start()
         assert inside.wait(timeout=30)
-        # The other worker's batch holds robot 2's first frame, still undecided.
+        # The other worker's round holds robot 2's visit, its first frame still undecided.
         next_frame.start()
         next_frame.join(timeout=1)
         waited = next_frame.is_alive()

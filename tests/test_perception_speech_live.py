@@ -1,19 +1,20 @@
 """The emotion in the patient's voice, read from the robot's live PCM chunks.
 
-The link keeps each chunk's prosody (never the audio) on the observation; the perception
-worker reads it with the active speech model, which says nothing until trained.
+The link keeps each chunk as it came until perception has read its level and prosody (never
+longer); perception reads the prosody with the active speech model, which says nothing until
+trained.
 """
 
 import io
 
 import numpy as np
 import pytest
+from django.core.files.base import ContentFile
 from django.core.management import call_command
 
-from robot.cognition.pipeline import decide
 from robot.perception import voice
-from robot.perception.worker import perceive
-from tests.cognition import observe
+from robot.pipeline import decide
+from tests.cognition import observe, perceive
 from tests.test_perception_voice import RATE, utterance
 
 pytestmark = pytest.mark.django_db
@@ -27,8 +28,11 @@ def test_a_chunk_long_enough_to_tell_keeps_its_prosody_and_a_short_one_does_not(
 
 
 def _spoken(visit, mood: str, seconds: float):
-    features = voice.speech_features(utterance(mood, np.random.default_rng(3)), RATE)
-    return observe(visit, seconds, environment={voice.SPEECH_FEATURES: features})
+    wav = io.BytesIO()
+    voice.write_wav(wav, utterance(mood, np.random.default_rng(3)), RATE)
+    observation = observe(visit, seconds, sound=None)
+    observation.audio.save("spoken.wav", ContentFile(wav.getvalue()))
+    return observation
 
 
 def test_until_a_speech_model_is_trained_the_voice_adds_no_estimate(visit):
@@ -51,4 +55,7 @@ def test_a_trained_speech_model_reads_the_mood_of_live_speech(visit, tmp_path):
     assert heard["probabilities"]["sadness"] > 0.8
     decision = decide(observation.pk, perceive(observation.pk))
     assert "speech" in decision.perception["modalities"]
-    assert observation.__class__.objects.get(pk=observation.pk).emotions["speech"][0] == heard
+    stored = observation.__class__.objects.get(pk=observation.pk)
+    assert stored.emotions["speech"][0] == heard
+    # Read, then gone: its level stays, the sound itself is never kept.
+    assert stored.sound_db > 0 and not stored.audio

@@ -8,9 +8,9 @@ from django.core.files.storage import default_storage
 from django.urls import reverse
 
 from robot.behaviour.recording import purge_expired
-from robot.cognition.pipeline import decide
 from robot.link import commands
 from robot.models import Observation
+from robot.pipeline import decide
 from tests.cognition import observe
 from tests.robots import jpeg_of_a_face
 

@@ -10,6 +10,8 @@ from django.utils import timezone
 from robot.link import commands
 from robot.link.consumer import _failure_delay
 from robot.models import Observation, Robot, RobotCommand, RobotSession
+from robot.pipeline import decide
+from tests.cognition import perceive
 from tests.robots import RobotSocket, jpeg_of_a_face
 from tests.sockets import browser_socket
 
@@ -189,6 +191,8 @@ async def test_a_pcm_chunk_becomes_a_sound_level(signed_in):
     tone = (np.sin(np.linspace(0, 200 * np.pi, 8000)) * 3276.8).astype("<i2")
     pcm = {"rate": 8000, "samples": base64.b64encode(tone.tobytes()).decode()}
     ack = await signed_in.observe(pcm=pcm, sound_db=None)
+    # Perception reads the chunk before the decision (the workers may already have).
+    await db(decide)(ack["observation"], await db(perceive)(ack["observation"]))
     observation = await db(Observation.objects.get)(pk=ack["observation"])
     # A sine at a tenth of full scale: -23 dBFS, plus the microphone's 90 dB calibration.
     assert observation.sound_db == pytest.approx(67.0, abs=0.2)
@@ -197,6 +201,7 @@ async def test_a_pcm_chunk_becomes_a_sound_level(signed_in):
 
     prosody = dict(zip(FEATURES, observation.environment[SPEECH_FEATURES], strict=True))
     assert prosody["pitch_hz_mean"] == pytest.approx(100, abs=3)
+    assert not observation.audio
 
 
 async def test_telemetry_is_kept_on_the_robot(signed_in, robot):

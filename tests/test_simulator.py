@@ -9,6 +9,7 @@ from django.conf import settings
 
 from robot.link import commands
 from robot.models import Decision, Observation, RobotCommand
+from robot.perception.registry import active_expression_model
 from robot.tooling.scenarios import DISTRESSED, SCENARIOS, Phase, Scenario
 from robot.tooling.simulator import SimulatedBase, SimulatedRobot
 from tests.live import LiveServerTestCase, a_ward_with_a_robot_and_its_patient
@@ -88,11 +89,21 @@ class LiveRobotTestCase(LiveServerTestCase):
         return asyncio.run(self.simulated.run(seconds, until))
 
     def stream_with_cognition(self, seconds: float, **kwargs):
-        """In-process in the server, or on a real Celery worker when REDIS_URL is set."""
+        """In-process in the server, or on a real Celery worker when REDIS_URL is set.
+
+        The worker's models are loaded first (a worker starting cold is a second behind and
+        sheds), and it runs until no frame waits any more.
+        """
         if settings.TASKS_IN_PROCESS:
             return self.stream(seconds, **kwargs)
+        active_expression_model()
         with real_worker(settings.CELERY_BROKER_URL, ["perception"]):
-            return self.stream(seconds, **kwargs)
+            tally = self.stream(seconds, **kwargs)
+            deadline = time.monotonic() + 30
+            while Observation.objects.filter(status="pending").exists():
+                assert time.monotonic() < deadline, "frames still waiting for the worker"
+                time.sleep(0.1)
+            return tally
 
     def wait_for_decisions(self, count: int, timeout: float = 20) -> None:
         deadline = time.monotonic() + timeout

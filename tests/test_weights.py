@@ -13,8 +13,8 @@ from robot.cognition.learning import (
     learned_weights,
     revert,
 )
-from robot.cognition.pipeline import decide
 from robot.models import WeightChange, WeightProfile
+from robot.pipeline import decide
 from tests.cognition import observe
 
 

@@ -15,8 +15,8 @@ from dashboard.workbench import spec as specs
 # Imported so that the test's worker thread knows the replay task.
 from dashboard.workbench.tasks import replay_draft  # noqa: F401
 from dashboard.workbench.weights import global_profile
-from robot.cognition.pipeline import decide
 from robot.models import RuleBaseVersion, Visit
+from robot.pipeline import decide
 from tests.browser import expect, start_chromium, stop_chromium
 from tests.cognition import observe, stream
 from tests.live import LiveServerTestCase, a_ward_with_a_robot_and_its_patient

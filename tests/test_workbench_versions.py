@@ -5,9 +5,9 @@ from django.urls import reverse
 
 from dashboard.models import AuditEntry
 from dashboard.workbench import drafts, versions
-from robot.cognition.pipeline import decide
 from robot.knowledge.rule_bases import BASELINE_FILE, active_rule_base, save_version
 from robot.models import RuleBaseVersion
+from robot.pipeline import decide
 from tests.cognition import observe
 
 pytestmark = pytest.mark.django_db

@@ -6,8 +6,8 @@ from django.urls import reverse
 from dashboard.models import AuditEntry
 from dashboard.workbench import weights
 from robot.cognition.learning import learn_from_feedback
-from robot.cognition.pipeline import decide
 from robot.models import WeightChange, WeightProfile
+from robot.pipeline import decide
 from tests.cognition import observe
 
 pytestmark = pytest.mark.django_db

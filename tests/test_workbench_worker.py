@@ -8,8 +8,8 @@ from django.urls import reverse
 from dashboard.models import ReplayRun
 from dashboard.workbench import drafts
 from dashboard.workbench.tasks import replay_draft
-from robot.cognition.pipeline import decide
 from robot.models import Decision
+from robot.pipeline import decide
 from tests.cognition import START, observe
 from tests.workers import real_worker
 

@@ -7,17 +7,13 @@ turning to keep the face centred; inside the band it stops and deploys the kicks
 face in view it stops rather than drive blind through a ward.
 """
 
-import logging
 import math
 from dataclasses import dataclass
 
 from django.db import transaction
 
 from robot.link import commands
-from robot.models import Observation, Robot
-from robot.perception.faces import decode_jpeg, largest_face
-
-logger = logging.getLogger(__name__)
+from robot.models import Robot
 
 AVERAGE_FACE_WIDTH_CM = 14.0
 BAND_CM = (50.0, 70.0)
@@ -62,30 +58,18 @@ def steer(face, frame_width: int, fov_deg: float, target_cm: float) -> Step:
     return Step("drive", distance, throttle, turn)
 
 
-def guide(observation_id: int) -> Step | None:
-    """One step of an approach in progress for the observation's robot; None when none is."""
-    observation = (
-        Observation.objects.select_related("robot", "session")
-        .filter(pk=observation_id, status=Observation.Status.PENDING)
-        .first()
-    )
-    if observation is None or not observation.frame:
-        return None
+def step_for(observation, frame: dict | None) -> Step | None:
+    """One step of an approach in progress for the observation's robot, from the face that
+    perception found in its frame (``frame``, the frame's reading); None when no approach is
+    under way or the frame could not be read."""
     robot = observation.robot
-    if robot.approach_target_cm is None:
-        return None
-    try:
-        with observation.frame.open("rb") as stored:
-            image = decode_jpeg(stored.read())
-    except OSError as error:
-        logger.warning("approach: frame of observation %s unreadable: %s", observation.pk, error)
-        return None
-    if image is None:
+    if robot.approach_target_cm is None or not frame or "width" not in frame:
         return None
     fov = (observation.session.capabilities if observation.session else {}).get(
         "camera_fov_deg", 60.0
     )
-    step = steer(largest_face(image), image.shape[1], fov, robot.approach_target_cm)
+    face = frame.get("box") if frame.get("status") == "face" else None
+    step = steer(face, frame["width"], fov, robot.approach_target_cm)
     with transaction.atomic():
         if step.action == "drive":
             drive = {"throttle": step.throttle, "turn": step.turn}

@@ -12,11 +12,27 @@ from django.conf import settings
 from django.db import transaction
 from django.utils import timezone
 
-from robot.models import Observation
+from robot.models import Observation, Visit
+
+
+def is_recording(visit_id: int) -> bool:
+    """Whether the visit's frames are being kept: the patient consented, and an operator asked
+    or the robot's record_data behaviour is in force."""
+    visit = Visit.objects.select_related("patient", "state").get(pk=visit_id)
+    if not visit.patient.consent_to_recording:
+        return False
+    gates = visit.state.state.get("gates", {}) if hasattr(visit, "state") else {}
+    return visit.recording_requested or gates.get("record", {}).get("active", False)
 
 
 def keep_or_discard_frame(observation: Observation, decision) -> bool:
-    """Keep the observation's frame in the recording, or delete it now; True when kept."""
+    """Keep the observation's frame in the recording, or delete it now; True when kept.
+    Its sound, read by now, is deleted in any case: RNA keeps sound levels, never sound."""
+    if observation.audio:
+        name = observation.audio.name
+        Observation.objects.filter(pk=observation.pk).update(audio="")
+        observation.audio.name = ""
+        transaction.on_commit(lambda: observation.audio.storage.delete(name))
     if not observation.frame:
         return False
     visit = observation.visit

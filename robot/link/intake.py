@@ -11,14 +11,7 @@ from django.utils import timezone
 from robot.link import commands
 from robot.link.protocol import ObservationMessage, ProtocolError
 from robot.models import Observation, Patient, Robot, RobotCommand, RobotSession, Visit
-from robot.perception.voice import (
-    SPEECH_FEATURES,
-    PcmError,
-    level_db,
-    pcm_samples,
-    speech_features,
-)
-from robot.shedding import shed_backlog
+from robot.perception.voice import PcmError, pcm_wav
 from robot.task_queue import enqueue
 from robot.tasks import process_observation
 
@@ -85,23 +78,17 @@ def store_observation(
     message: ObservationMessage,
     jpeg: bytes | None,
 ) -> Observation:
-    """Store one observation and queue it for cognition once committed.
+    """Store one observation as the robot sent it and queue it for the workers once committed.
 
-    The robot's oldest observations still waiting beyond the newest few are shed
-    (robot.shedding), so a robot never has more than those in front of the workers.
+    The link reads nothing itself: a frame and a PCM chunk are kept as they came until
+    perception has read them (robot.pipeline).
     """
-    sound_db = message.sound_db
-    environment = dict(message.environment)
+    audio = None
     if message.pcm is not None:
         try:
-            samples = pcm_samples(message.pcm)
+            audio = pcm_wav(message.pcm)
         except PcmError as error:
             raise ProtocolError("bad_message", str(error), "pcm.samples", message.id) from None
-        if sound_db is None:
-            sound_db = level_db(samples, settings.ROBOT_MIC_CALIBRATION_DB)
-        features = speech_features(samples, message.pcm.rate)
-        if features is not None:
-            environment[SPEECH_FEATURES] = features
     emotions = {
         modality: {**estimate.model_dump(), "source": "client"}
         for modality, estimate in message.emotions.items()
@@ -112,12 +99,12 @@ def store_observation(
         session=session,
         seq=message.seq,
         ts=datetime.datetime.fromtimestamp(message.ts, tz=datetime.UTC),
-        sound_db=sound_db,
+        sound_db=message.sound_db,
         head_pitch=message.head_pitch,
         distance_cm=message.distance_cm,
         user_action=message.action or "",
         emotions=emotions,
-        environment=environment,
+        environment=dict(message.environment),
         frame_kind=message.frame if jpeg else "",
     )
     try:
@@ -126,12 +113,16 @@ def store_observation(
                 observation.frame.save(
                     f"{robot.serial}-{message.seq}.jpg", ContentFile(jpeg), save=False
                 )
+            if audio:
+                observation.audio.save(
+                    f"{robot.serial}-{message.seq}.wav", ContentFile(audio), save=False
+                )
             observation.save()
-            shed_backlog(robot.pk)
             enqueue(process_observation, observation.pk)
     except IntegrityError:
-        if observation.frame:
-            observation.frame.delete(save=False)
+        for stored in (observation.frame, observation.audio):
+            if stored:
+                stored.delete(save=False)
         raise ProtocolError(
             "duplicate", f"observation seq {message.seq} was already received", "seq", message.id
         ) from None

@@ -9,9 +9,9 @@ and until then it says nothing (confidence 0).
 
 import base64
 import binascii
+import io
 import math
 import wave
-from pathlib import Path
 
 import numpy as np
 
@@ -75,6 +75,19 @@ def speech_features(samples: np.ndarray, rate: int) -> list[float] | None:
     return [round(float(value), 5) for value in features]
 
 
+def pcm_wav(pcm) -> bytes:
+    """A PCM chunk as a WAV file's bytes, to keep until perception reads it; ``PcmError`` when
+    it cannot be read."""
+    samples = pcm_samples(pcm)
+    out = io.BytesIO()
+    with wave.open(out, "wb") as wav:
+        wav.setnchannels(1)
+        wav.setsampwidth(2)
+        wav.setframerate(pcm.rate)
+        wav.writeframes((samples * 32768.0).astype("<i2").tobytes())
+    return out.getvalue()
+
+
 def pcm_level_db(pcm, calibration_db: float) -> float:
     return level_db(pcm_samples(pcm), calibration_db)
 
@@ -94,9 +107,10 @@ def sound_class(level: float, engine) -> str:
     return max(memberships, key=memberships.get)
 
 
-def read_wav(path: Path) -> tuple[np.ndarray, int]:
-    """Mono samples in [-1, 1] and the sample rate of a 16-bit PCM WAV file."""
-    with wave.open(str(path), "rb") as wav:
+def read_wav(path) -> tuple[np.ndarray, int]:
+    """Mono samples in [-1, 1] and the sample rate of a 16-bit PCM WAV file (a path or an
+    open binary file)."""
+    with wave.open(path if hasattr(path, "read") else str(path), "rb") as wav:
         if wav.getsampwidth() != 2:
             raise ValueError(f"{path}: only 16-bit PCM WAV files can be read")
         rate, channels = wav.getframerate(), wav.getnchannels()
@@ -105,9 +119,10 @@ def read_wav(path: Path) -> tuple[np.ndarray, int]:
     return samples.astype(np.float64) / 32768.0, rate
 
 
-def write_wav(path: Path, samples: np.ndarray, rate: int) -> None:
+def write_wav(path, samples: np.ndarray, rate: int) -> None:
+    """Samples in [-1, 1] as a 16-bit PCM WAV file (a path or an open binary file)."""
     pcm = (np.clip(samples, -1, 1) * 32767).astype("<i2")
-    with wave.open(str(path), "wb") as wav:
+    with wave.open(path if hasattr(path, "write") else str(path), "wb") as wav:
         wav.setnchannels(1)
         wav.setsampwidth(2)
         wav.setframerate(rate)

@@ -54,7 +54,7 @@ def bench_batches(
 ) -> dict[int, dict]:
     """The expression network's median time for a batch of the frame's face, at each size:
     {faces: {"batch_ms", "per_face_ms"}}. Perception workers read several robots' waiting
-    faces in one batch (robot.batching)."""
+    faces in one batch (robot.pipeline)."""
     image = read_jpeg(jpeg)
     box = largest_face(image)
     if box is None:

@@ -694,7 +694,7 @@ def analyse(raw: Raw, fleet: list[BenchRobot]) -> dict:
 
 def faces_per_pass(decisions: list[dict]) -> dict:
     """How many faces the expression network read together for the decided frames with one
-    (robot.batching): frames by batch size, and the mean, under ``settings.PERCEPTION_BATCH``."""
+    (robot.pipeline): frames by batch size, and the mean, under ``settings.PERCEPTION_BATCH``."""
     sizes = [
         d["perception__frame__batch"] or 1
         for d in decisions

@@ -1,17 +1,19 @@
-"""The perception stage of the pipeline: read an observation's frame before cognition decides.
+"""Perception, once per frame: what the server reads in an observation before it is decided.
 
-It runs outside the decision's transaction (reading a frame takes tens of milliseconds) and
-changes nothing itself: cognition applies what it perceived to the observation when it
-decides, so running the task again gives the same single decision. A frame without a face,
-or one that cannot be read, costs only the server's face readings: the observation's other
-readings (sound, head, a robot's own estimate) still decide, and the decision says so.
+It changes nothing itself: the pipeline applies what it perceived to the observation when it
+decides, so running a task again gives the same single decision. A frame without a face, or one
+that cannot be read, costs only the server's face readings: the observation's other readings
+(sound, head, a robot's own estimate) still decide, and the decision says so. A PCM chunk the
+robot sent is read here too (its level, and the prosody the speech model reads); the sound
+itself is never kept.
 
 Who the face is costs more than the rest of a frame together, so it is asked only when a new
 face appears: when the visit's previous frame showed none, or a face elsewhere.
 
 Every observation, with a frame or without, also gets the environment model's facts (light,
 the room's noise, the time of day at the hospital) and the patient's action, read over the
-visit's recent observations; what the robot sent itself wins over both.
+visit's recent frames and sound levels: perception's memory of the visit, which it hands back
+updated (the pipeline keeps it with the visit). What the robot sent itself wins over both.
 """
 
 import datetime
@@ -22,7 +24,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from django.conf import settings
 
-from robot.models import Decision, FaceEnrolment, Observation
+from robot.models import FaceEnrolment, Observation
 from robot.perception import activity, environment, gesture, voice
 from robot.perception.faces import FrameError
 from robot.perception.identity import embedding, recognise
@@ -46,7 +48,7 @@ logger = logging.getLogger(__name__)
 OTHER_READINGS_USED = "the observation's other readings were used"
 # Boxes of one face in consecutive frames overlap at least this much (intersection over union).
 SAME_FACE_IOU = 0.3
-# Decisions of the visit read back for the face's and the head's movement (3 s at 5 fps).
+# Frames perception remembers of a visit, for the face's and the head's movement (3 s at 5 fps).
 RECENT_FRAMES = 15
 
 
@@ -62,6 +64,8 @@ class Perceived:
     gesture: dict | None = None
     gesture_features: dict = field(default_factory=dict)
     speech: dict | None = None
+    # The level of the robot's PCM chunk, when it sent one.
+    sound_db: float | None = None
     timings_ms: dict = field(default_factory=dict)
 
     @property
@@ -90,6 +94,8 @@ class Perceived:
         # What the robot measured itself wins over what the server estimates from pixels.
         if observation.head_pitch is None:
             observation.head_pitch = self.head_pitch
+        if observation.sound_db is None:
+            observation.sound_db = self.sound_db
         observation.environment = {**self.environment, **observation.environment}
         if not observation.user_action:
             observation.user_action = self.user_action
@@ -107,45 +113,90 @@ class Frame:
     ward_id: int | None = None
 
 
-def perceive(observation_id: int) -> Perceived | None:
-    """What the server perceives in a pending observation; None when it is not pending."""
-    return perceive_together([observation_id]).get(observation_id)
+def remembered(memory: dict | None) -> tuple[list, list]:
+    """Perception's memory of a visit as (recent frames: [(ts, reading)], recent levels:
+    [(ts, dB)]), oldest first, times as datetimes."""
+    memory = memory or {}
+    frames = [(_when(ts), reading) for ts, reading in memory.get("frames", [])]
+    levels = [(_when(ts), level) for ts, level in memory.get("levels", [])]
+    return frames, levels
 
 
-def perceive_together(observation_ids: list[int]) -> dict[int, Perceived]:
-    """What the server perceives in each of the observations that is pending, by id.
+def _when(ts: float) -> datetime.datetime:
+    return datetime.datetime.fromtimestamp(ts, tz=datetime.UTC)
 
-    The observations are of different visits (robot.batching): their faces go through the
-    expression network in one batch.
-    """
-    observations = list(
-        Observation.objects.select_related("session", "visit__patient")
-        .filter(pk__in=observation_ids, status=Observation.Status.PENDING)
-        .order_by("ts", "pk")
-    )
-    recent = {observation.pk: _recent_frames(observation) for observation in observations}
-    stored = {
-        observation.pk: _stored_frame(observation, recent[observation.pk])
-        for observation in observations
+
+def remember(memory: dict | None, observation: Observation, perceived: Perceived) -> dict:
+    """The visit's memory once this observation is perceived: its frame reading joins the
+    recent frames, its level the recent levels; older ones are forgotten."""
+    frames, levels = remembered(memory)
+    ts = observation.ts
+    frames = [*frames, (ts, perceived.frame)][-RECENT_FRAMES:]
+    level = observation.sound_db if observation.sound_db is not None else perceived.sound_db
+    levels = _levels_until(levels, ts, level)
+    return {
+        "frames": [[when.timestamp(), reading] for when, reading in frames],
+        "levels": [[when.timestamp(), db] for when, db in levels],
     }
-    to_read = [(pk, frame) for pk, frame in stored.items() if isinstance(frame, Frame)]
+
+
+def _levels_until(levels: list, ts: datetime.datetime, level: float | None) -> list:
+    """The visit's sound levels in the noise window up to ``ts``, with ``level`` at ``ts``."""
+    if level is not None:
+        levels = [*levels, (ts, level)]
+    since = ts - datetime.timedelta(seconds=environment.NOISE_WINDOW_S)
+    return [(when, db) for when, db in levels if since < when <= ts]
+
+
+def perceive_batch(items: list[tuple[Observation, dict | None]]) -> list[Perceived]:
+    """What the server perceives in each observation, given each visit's memory, in order.
+
+    The observations are of different visits (a turn of the pipeline): their faces go through
+    the expression network in one batch.
+    """
+    stored = [_stored_frame(observation, memory) for observation, memory in items]
+    to_read = [(index, frame) for index, frame in enumerate(stored) if isinstance(frame, Frame)]
     seen = dict(
         zip(
-            [pk for pk, _ in to_read],
+            [index for index, _ in to_read],
             perceive_frames([frame for _, frame in to_read]),
             strict=True,
         )
     )
-    perceived = {}
-    for observation in observations:
-        found = seen.get(observation.pk, stored[observation.pk])
-        perceived[observation.pk] = in_context(
-            found, observation, recent[observation.pk], _recent_levels(observation)
-        )
+    perceived = []
+    for index, (observation, memory) in enumerate(items):
+        found = seen.get(index, stored[index])
+        heard, sound_db, features = _heard(observation)
+        frames, levels = remembered(memory)
+        level = observation.sound_db if observation.sound_db is not None else sound_db
+        recent_levels = [db for _, db in _levels_until(levels, observation.ts, level)]
+        found = replace(found, sound_db=sound_db, speech=heard)
+        if features is not None:
+            found = replace(
+                found, environment={**found.environment, voice.SPEECH_FEATURES: features}
+            )
+        earlier = [(when, reading) for when, reading in frames if when < observation.ts]
+        perceived.append(in_context(found, observation, earlier, recent_levels))
     return perceived
 
 
-def _stored_frame(observation: Observation, recent: list) -> Frame | Perceived:
+def _heard(observation: Observation) -> tuple[dict | None, float | None, list | None]:
+    """From the robot's PCM chunk, if it sent one: the speech model's estimate, the level in
+    dB and the prosody; what the robot measured itself wins (its own ``sound_db``)."""
+    if not observation.audio:
+        return None, None, None
+    try:
+        with observation.audio.open("rb") as stored:
+            samples, rate = voice.read_wav(stored)
+    except (OSError, ValueError, EOFError) as error:
+        logger.warning("observation %s: audio unreadable: %s", observation.pk, error)
+        return None, None, None
+    level = voice.level_db(samples, settings.ROBOT_MIC_CALIBRATION_DB)
+    features = voice.speech_features(samples, rate)
+    return _speech_estimate(features), level, features
+
+
+def _stored_frame(observation: Observation, memory: dict | None) -> "Frame | Perceived":
     """The observation's frame to read; what it perceived already when there is none to read."""
     if not observation.frame:
         return Perceived()
@@ -157,11 +208,13 @@ def _stored_frame(observation: Observation, recent: list) -> Frame | Perceived:
         message = f"the stored frame cannot be read ({error}); {OTHER_READINGS_USED}"
         return Perceived({"status": "unreadable", "message": message})
     capabilities = observation.session.capabilities if observation.session else {}
+    frames, _ = remembered(memory)
+    earlier = [reading for when, reading in frames if when < observation.ts]
     return Frame(
         jpeg,
         face_crop=observation.frame_kind == "face",
         fov_deg=capabilities.get("camera_fov_deg", 60.0),
-        previous=recent[-1][1] if recent else None,
+        previous=earlier[-1] if earlier else None,
         ward_id=observation.visit.patient.ward_id,
     )
 
@@ -174,11 +227,12 @@ def in_context(
     ``recent`` holds the visit's earlier frames as (ts, frame reading), oldest first, and
     ``levels`` its recent sound levels, this observation's included.
     """
+    sound_db = observation.sound_db if observation.sound_db is not None else seen.sound_db
     noise = environment.room_noise(levels)
     facts = environment.environment_facts(
         observation.ts, settings.TIME_ZONE, seen.environment.get("light"), noise
     )
-    is_speaking = activity.speaking(observation.sound_db, noise)
+    is_speaking = activity.speaking(sound_db, noise)
     motion = activity.face_motion(_face_track(observation.ts, seen.frame, recent))
     action, basis = activity.user_action(observation.user_action, is_speaking, motion)
     read = {"action": action, "from": basis} if action else {}
@@ -188,10 +242,9 @@ def in_context(
         read.update(motion.as_dict())
     frames = [(ts.timestamp(), frame) for ts, frame in recent]
     frames.append((observation.ts.timestamp(), seen.frame))
-    heard = _speech_estimate(observation.environment.get(voice.SPEECH_FEATURES))
     features = gesture.movement(*gesture.track_of(frames))
     if features is None:
-        return replace(seen, environment={**seen.environment, **facts}, activity=read, speech=heard)
+        return replace(seen, environment={**seen.environment, **facts}, activity=read)
     model = active_gesture_model()
     return replace(
         seen,
@@ -200,7 +253,6 @@ def in_context(
         # An untrained model's estimate (confidence 0) would only hide the robot's own.
         gesture=model.estimate_of(features) if model.trained else None,
         gesture_features=gesture.describe(features),
-        speech=heard,
     )
 
 
@@ -288,7 +340,13 @@ def _perceived(
     enrolled: bool,
     faces_read: int,
 ) -> Perceived:
-    found = {"status": reading.status, "faces": reading.faces, "model": model.version}
+    width = search.image.shape[1]
+    found = {
+        "status": reading.status,
+        "faces": reading.faces,
+        "model": model.version,
+        "width": width,
+    }
     if not reading.found:
         found["message"] = f"no face in the frame, so no expression was read; {OTHER_READINGS_USED}"
     else:
@@ -311,28 +369,6 @@ def _perceived(
         head_pitch=reading.head_pitch,
         environment={"light": reading.light},
         timings_ms=watch.timings_ms,
-    )
-
-
-def _recent_frames(observation: Observation) -> list[tuple[datetime.datetime, dict | None]]:
-    """The frames read for the visit's last decisions, as (ts, reading), oldest first."""
-    rows = (
-        Decision.objects.filter(visit_id=observation.visit_id, ts__lt=observation.ts)
-        .order_by("-ts")
-        .values_list("ts", "perception__frame")[:RECENT_FRAMES]
-    )
-    return list(rows)[::-1]
-
-
-def _recent_levels(observation: Observation) -> list[float]:
-    since = observation.ts - datetime.timedelta(seconds=environment.NOISE_WINDOW_S)
-    return list(
-        Observation.objects.filter(
-            visit_id=observation.visit_id,
-            ts__gt=since,
-            ts__lte=observation.ts,
-            sound_db__isnull=False,
-        ).values_list("sound_db", flat=True)
     )
 
 

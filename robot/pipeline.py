@@ -1,0 +1,201 @@
+"""From a stored observation to what the robot does: the one path every frame takes.
+
+    claim (robot.claim: fair turns, overload shed) → perceive (robot.perception.reader, once
+    per frame) → approach (robot.behaviour.approach, from the face perception found) → decide
+    (robot.cognition.step, the pure decision step) → store (the Decision) → act
+    (robot.behaviour.actions: commands, recording, events to the ward)
+
+The task ``robot.perception.process_observation`` calls ``run``. A task's own observation is
+its ticket: while it is waiting, the task serves rounds of turns, the visits served longest ago
+first (which may not include its own), and after a few rounds runs again behind the others if
+its own is still waiting. So the workers' time is shared fairly between robots, and every
+waiting frame keeps a task.
+
+Several visits' frames are read together in a round, their faces through the expression
+network in one pass (``settings.PERCEPTION_BATCH`` visits at most): one reader serving a busy
+ward keeps up with more robots. A quiet ward has nothing waiting: each frame is read at once,
+alone, and nothing waits for a round to fill.
+
+Each decision is one transaction, with its visit's memory locked: running a task again gives
+the same single decision (a unique constraint, not hope, guarantees it). A frame that cannot be
+decided is refused alone, with the reason, and the round's other decisions stand.
+"""
+
+import logging
+import time
+from contextlib import contextmanager
+
+from django.conf import settings
+from django.db import DatabaseError, transaction
+from django.utils import timezone
+
+from robot import claim
+from robot.behaviour import actions, approach
+from robot.cognition import step
+from robot.cognition.step import Knowledge, Percept, VisitState
+from robot.knowledge.facts import facts_for
+from robot.knowledge.rule_bases import active_rule_base
+from robot.models import Decision, Observation, WeightProfile
+from robot.models import VisitState as VisitMemory
+from robot.perception.reader import Perceived, perceive_batch, remember
+
+logger = logging.getLogger(__name__)
+
+# Rounds a task serves for others before it gives its place up and runs again behind them.
+MOST_ROUNDS = 20
+
+
+def run(observation_id: int, batch_size: int | None = None) -> tuple[Decision | None, bool]:
+    """Serve rounds of turns while the observation waits, at most ``MOST_ROUNDS``.
+
+    Returns the observation's decision (None when it was shed or refused) and whether it is
+    still waiting, so its task should run again behind the others.
+    """
+    batch_size = settings.PERCEPTION_BATCH if batch_size is None else batch_size
+    for _ in range(MOST_ROUNDS):
+        own = Observation.objects.filter(pk=observation_id).values("status", "visit_id").first()
+        if own is None or own["status"] != Observation.Status.PENDING:
+            # Decided in another's round, shed, refused: under overload most tasks end here,
+            # so they end at the cost of one query.
+            return decision_of(observation_id), False
+        serve_round(batch_size, own_visit_id=own["visit_id"])
+    status = Observation.objects.filter(pk=observation_id).values_list("status", flat=True).first()
+    return decision_of(observation_id), status == Observation.Status.PENDING
+
+
+def decision_of(observation_id: int) -> Decision | None:
+    return Decision.objects.filter(observation_id=observation_id).first()
+
+
+def serve_round(batch_size: int, own_visit_id: int | None = None) -> list[Decision]:
+    """One round: take turns, read their frames together, decide each; the decisions made."""
+    with _round():
+        turns = claim.take_turns(max(1, batch_size), own_visit_id)
+        if not turns:
+            return []
+        items = [(turn.observation, turn.state.perception) for turn in turns]
+        perceived = perceive_batch(items)
+        decisions = []
+        for turn, seen in zip(turns, perceived, strict=True):
+            approach.step_for(turn.observation, seen.frame)
+            decision = _decide_in_turn(turn, seen)
+            if decision is not None:
+                decisions.append(decision)
+        return decisions
+
+
+@contextmanager
+def _round():
+    """PostgreSQL: the round's turns stay locked until its decisions commit. SQLite: no
+    transaction over the reading (it would stop every robot's frames being stored)."""
+    if claim.locks_rows():
+        with transaction.atomic():
+            yield
+    else:
+        yield
+
+
+def _decide_in_turn(turn: claim.Turn, seen: Perceived) -> Decision | None:
+    """The turn's decision; a frame that cannot be decided is refused alone."""
+    try:
+        return decide(turn.observation.pk, seen)
+    except DatabaseError:
+        # The database, not the frame: the whole task is retried (nothing was committed).
+        raise
+    except Exception as error:
+        logger.exception("observation %s could not be decided", turn.observation.pk)
+        with transaction.atomic():
+            refuse(turn.observation, f"could not be decided: {type(error).__name__}: {error}")
+            claim.served(turn.state)
+        return None
+
+
+def refuse(observation: Observation, reason: str) -> None:
+    Observation.objects.filter(pk=observation.pk).update(
+        status=Observation.Status.REFUSED, refusal=reason[:200]
+    )
+    logger.warning("observation %s refused: %s", observation.pk, reason)
+
+
+def decide(observation_id: int, perceived: Perceived | None = None) -> Decision | None:
+    """Decide a stored observation, store the decision and act on it; None when there is
+    nothing to decide (gone, shed, refused). ``perceived`` is what perception read in it.
+
+    The visit's memory is locked for the length of the transaction, so a visit's observations
+    are applied one at a time and in time order; one older than an observation already applied
+    is refused, not reordered.
+    """
+    with transaction.atomic():
+        observation = (
+            # Only the observation's row: locking the visit's and robot's too would stop the
+            # link storing the robot's next frames (their foreign keys) until this commits.
+            Observation.objects.select_for_update(of=("self",))
+            .select_related("visit__patient", "robot")
+            .filter(pk=observation_id)
+            .first()
+        )
+        if observation is None:
+            logger.info("observation %s no longer exists; nothing to decide", observation_id)
+            return None
+        if observation.status == Observation.Status.DECIDED:
+            return observation.decision
+        if observation.status != Observation.Status.PENDING:
+            return None
+        memory, _ = VisitMemory.objects.select_for_update().get_or_create(visit=observation.visit)
+        if memory.last_ts is not None and observation.ts < memory.last_ts:
+            refuse(observation, f"older than an observation already applied ({memory.last_ts})")
+            claim.served(memory)
+            return None
+        decision = _store(observation, memory, perceived)
+        actions.act(decision)
+        return decision
+
+
+def _store(observation: Observation, memory: VisitMemory, perceived: Perceived | None):
+    timings = dict(perceived.timings_ms) if perceived else {}
+    visit = observation.visit
+    patient = visit.patient
+    if perceived is not None:
+        perceived.apply(observation)
+        observation.save(
+            update_fields=["emotions", "environment", "head_pitch", "sound_db", "user_action"]
+        )
+        memory.perception = remember(memory.perception, observation, perceived)
+    started = time.perf_counter()
+    profile = WeightProfile.for_patient(patient)
+    knowledge = Knowledge(active_rule_base(), facts_for(patient.ward_id))
+    outcome, after = step.decide(
+        Percept.of(observation), VisitState.from_json(memory.state), knowledge, profile.weights
+    )
+    timings["decision"] = round((time.perf_counter() - started) * 1000, 3)
+    memory.state = after.to_json()
+    memory.last_ts = observation.ts
+    memory.served_at = timezone.now()
+    memory.save(update_fields=["state", "perception", "last_ts", "served_at"])
+    decision = Decision.objects.create(
+        observation=observation,
+        visit=visit,
+        patient=patient,
+        robot=observation.robot,
+        ts=observation.ts,
+        inputs=outcome.inputs,
+        perception={**outcome.perception, **(perceived.summary() if perceived else {})},
+        memberships=outcome.memberships,
+        rule_strengths=outcome.rule_strengths,
+        reasons=outcome.reasons,
+        proposals=outcome.proposals,
+        weights=outcome.weights,
+        appraisal=outcome.appraisal,
+        affect=outcome.affect,
+        actions=outcome.actions,
+        expression=outcome.expression,
+        call_raised=outcome.call_raised,
+        changes=outcome.changes,
+        rule_base_id=knowledge.rule_base.version_id,
+        weight_profile=profile,
+        weight_revision=profile.revision,
+        timings_ms=timings,
+    )
+    Observation.objects.filter(pk=observation.pk).update(status=Observation.Status.DECIDED)
+    observation.status = Observation.Status.DECIDED
+    return decision
