@@ -43,6 +43,8 @@ def _axis(v, n_even=21) -> np.ndarray:
 def sample_space(
     engine: Engine, max_points: int = MAX_POINTS, seed: int = 0
 ) -> dict[str, np.ndarray]:
+    if not engine.inputs:
+        return {}
     axes = [_axis(v) for v in engine.inputs]
     total = math.prod(len(a) for a in axes)
     if total <= max_points:
@@ -128,9 +130,9 @@ def lint(engine: Engine, load_errors=()) -> list[Finding]:
         findings.append(Finding("warning", "no-rules", "the rule base has no rules"))
         return findings
     sample = sample_space(engine)
-    n = len(next(iter(sample.values())))
+    n = len(next(iter(sample.values()))) if sample else 1
     xs = [np.clip(sample[name], lo, hi) for name, lo, hi in engine._in_specs]
-    strengths, _ = engine._vcore(*xs)
+    strengths, _ = engine._vcore(n, *xs)
     S = np.stack([np.broadcast_to(s, (n,)) for s in strengths], axis=1)
     for i, r in enumerate(rules):
         if r.weight == 0:

@@ -12,14 +12,21 @@ it).
   depend on the levels, so they are computed per evaluation; between consecutive breakpoints the set
   is linear and its area and first moment are integrated in closed form. Centroid, bisector and
   mean/smallest/largest of maximum are exact (up to floating point).
-* `SampledPlan` — an explicit `resolution=N`: the aggregated set is sampled on N evenly spaced
-  points of the output range and defuzzified as MATLAB does (centroid = sum(x*y) / sum(y), bisector
-  = first point where the running sum reaches half). Also the fallback for any other Mamdani output
-  (gaussian terms, other norms), on 10001 points, with the centroid integrated by the trapezoidal
-  rule.
-* `WeightedPlan` — Takagi-Sugeno outputs (constant / linear / singleton terms) and the weighted
-  defuzzifiers: sum(w*z) / sum(w) (weighted average) or sum(w*z) (weighted sum); for Mamdani terms z
-  is the term's own centroid (the "weighted centre of gravity").
+* `SampledPlan` — a discretisation: the aggregated set is sampled on N points of the output range
+  and defuzzified the way one integrating engine does (`DISCRETISATIONS`):
+    - "matlab": N evenly spaced points including both ends; centroid = sum(x*y) / sum(y), bisector
+      = first point where the running sum reaches half, maxima among the samples;
+    - "fuzzylite": the midpoints of N equal intervals (the midpoint rule); centroid as above,
+      bisector = mean of the points where the running sum is nearest half, maxima among the
+      positive samples;
+    - "jfuzzylogic": N points from the minimum on, (max - min) / N apart, the maximum excluded;
+      centroid as above, bisector by jFuzzyLogic's walk from both ends, maxima as fuzzylite.
+  Also the fallback of exact integration for any other Mamdani output (curved terms, other
+  norms): "fine", 10001 points with the centroid integrated by the trapezoidal rule.
+* `WeightedPlan` — Takagi-Sugeno outputs (constant / linear / singleton / function terms) and the
+  weighted defuzzifiers: sum(w*z) / sum(w) (weighted average) or sum(w*z) (weighted sum); for
+  Mamdani terms z is the term's own centroid (the "weighted centre of gravity"), or, for Tsukamoto,
+  the x where the monotonic term reaches w.
 """
 
 from __future__ import annotations
@@ -30,6 +37,9 @@ from itertools import combinations
 from types import SimpleNamespace
 
 import numpy as np
+
+# Each integrating engine's usual number of points, when neither the caller nor the file says.
+DISCRETISATIONS = {"matlab": 101, "fuzzylite": 1000, "jfuzzylogic": 1000}
 
 
 def _pl_limits(points, x0, x1):
@@ -230,7 +240,7 @@ class ExactPlan:
             moment += w * (x0 * i0 + w * i1)
         return moment / area if area > 0.0 else math.nan
 
-    def scalar(self, levels, xs):
+    def scalar(self, levels, xs, env=None):
         if self._is_centroid:
             v = self._centroid(levels)
         else:
@@ -400,7 +410,7 @@ class ExactPlan:
         x = lay.X0q + lay.Wq * S
         return x, y
 
-    def vector(self, H, xs):
+    def vector(self, H, xs, env=None):
         if H.shape[1] == 0:
             n = H.shape[0]
             return np.full(n, self.default), np.ones(n, dtype=bool)
@@ -460,8 +470,9 @@ class ExactPlan:
         return np.where(ok, v, self.default), ~ok
 
 
-def sampled_defuzz(method: str, x, y, weights=None):
-    """MATLAB-style defuzzification of sampled sets y (n, R) on points x (R,); NaN where empty.
+def sampled_defuzz(method: str, x, y, weights=None, mode: str = "matlab"):
+    """Defuzzify sampled sets y (n, R) on points x (R,) as the engine `mode` does; NaN where
+    empty.
 
     With `weights` (trapezoidal-rule weights) the centroid integrates instead of summing, which is
     what the fine-grid fallback uses: its error then shrinks with the square of the spacing.
@@ -472,10 +483,10 @@ def sampled_defuzz(method: str, x, y, weights=None):
         if method == "centroid":
             v = (y @ x) / total if weights is None else (y @ (weights * x)) / (y @ weights)
         elif method == "bisector":
-            cs = np.cumsum(y, axis=1)
-            v = x[np.argmax(cs >= 0.5 * total[:, None], axis=1)]
+            v = _bisector(mode, x, y, total)
         else:
-            at_max = y == y.max(axis=1, keepdims=True)
+            peak = y.max(axis=1, keepdims=True)
+            at_max = (y == peak) & (y > 0) if mode in ("fuzzylite", "jfuzzylogic") else y == peak
             if method == "som":
                 v = x[np.argmax(at_max, axis=1)]
             elif method == "lom":
@@ -485,21 +496,59 @@ def sampled_defuzz(method: str, x, y, weights=None):
     return np.where(ok, v, np.nan), ok
 
 
+def _bisector(mode, x, y, total):
+    if mode == "fuzzylite":
+        # the points where the running sum is nearest half the area, averaged
+        gap = np.abs(np.cumsum(y, axis=1) / total[:, None] - 0.5)
+        nearest = gap == gap.min(axis=1, keepdims=True)
+        return (nearest * x).sum(axis=1) / nearest.sum(axis=1)
+    if mode == "jfuzzylogic":
+        return np.array([_jfuzzylogic_walk(x, row) for row in y])
+    cs = np.cumsum(y, axis=1)
+    return x[np.argmax(cs >= 0.5 * total[:, None], axis=1)]
+
+
+def _jfuzzylogic_walk(x, values) -> float:
+    """jFuzzyLogic's centre of area: add the next sample to the lighter side until the ends meet
+    (the first and last samples never count)."""
+    low, high = 0, len(values) - 1
+    left = right = 0.0
+    while low < high:
+        if left <= right:
+            low += 1
+            left += values[low]
+        else:
+            high -= 1
+            right += values[high]
+    return x[low] if left > 0 else math.nan
+
+
+def sample_points(mode: str, minimum: float, maximum: float, resolution: int):
+    """Where the engine `mode` samples an output range, and the trapezoidal weights if it
+    integrates."""
+    if mode == "fuzzylite":
+        dx = (maximum - minimum) / resolution
+        return minimum + (np.arange(resolution) + 0.5) * dx, None
+    if mode == "jfuzzylogic":
+        return minimum + np.arange(resolution) * ((maximum - minimum) / resolution), None
+    x = np.linspace(minimum, maximum, int(resolution))
+    if mode == "fine":
+        weights = np.ones_like(x)
+        weights[[0, -1]] = 0.5
+        return x, weights
+    return x, None
+
+
 class SampledPlan:
     exact = False
 
-    def __init__(
-        self, output, terms, implication, aggregation, resolution: int, matlab: bool = True
-    ):
+    def __init__(self, output, terms, implication, aggregation, resolution: int, mode: str):
         self.method = output.defuzzifier
         self.default = output.default
         self.impl = implication
         self.agg = aggregation
-        self.x = np.linspace(output.minimum, output.maximum, int(resolution))
-        self.weights = None
-        if not matlab:
-            self.weights = np.ones_like(self.x)
-            self.weights[[0, -1]] = 0.5
+        self.mode = mode
+        self.x, self.weights = sample_points(mode, output.minimum, output.maximum, resolution)
         self.mu = np.array([t.membership(self.x) for t in terms]).reshape(len(terms), -1)
         self.chunk = max(1, (1 << 20) // len(self.x))
 
@@ -510,19 +559,20 @@ class SampledPlan:
             y = v if y is None else self.agg.compute(y, v)
         return y
 
-    def vector(self, H, xs):
+    def vector(self, H, xs, env=None):
         n = H.shape[0]
         out = np.empty(n)
         ok = np.empty(n, dtype=bool)
         for i in range(0, n, self.chunk):
             v, good = sampled_defuzz(
-                self.method, self.x, self._sets(H[i : i + self.chunk]), self.weights
+                self.method, self.x, self._sets(H[i : i + self.chunk]), self.weights, self.mode
             )
             out[i : i + self.chunk] = v
             ok[i : i + self.chunk] = good
+        ok &= ~np.isnan(out)
         return np.where(ok, out, self.default), ~ok
 
-    def scalar(self, levels, xs):
+    def scalar(self, levels, xs, env=None):
         v, d = self.vector(np.array([levels], dtype=float), None)
         return float(v[0]), bool(d[0])
 
@@ -531,37 +581,49 @@ class SampledPlan:
 
 
 class WeightedPlan:
-    """Weighted average / sum of per-rule values z: constants, linear functions, or term
-    centroids."""
+    """Weighted average / sum of per-piece values z: constants, linear or function terms, term
+    centroids, or a monotonic term's inverse (Tsukamoto)."""
 
     exact = True
 
     def __init__(self, output, zs):
         self.method = output.defuzzifier
         self.default = output.default
-        self.zs = zs  # floats, or Linear terms evaluated on the (clipped) inputs
+        # floats, ("tsukamoto", term), or Linear / Function terms evaluated per evaluation
+        self.zs = zs
         self.const = np.array([z if isinstance(z, float) else 0.0 for z in zs])
-        self.linear = [(i, z) for i, z in enumerate(zs) if not isinstance(z, float)]
+        self.varying = [(i, z) for i, z in enumerate(zs) if not isinstance(z, float)]
+        self.needs_env = any(getattr(z, "kind", "") == "function" for _, z in self.varying)
 
-    def _z(self, xs):
-        return [z if isinstance(z, float) else z.value(xs) for z in self.zs]
+    def _value(self, z, w, xs, env):
+        if isinstance(z, tuple):
+            return z[1].tsukamoto(w)
+        if z.kind == "linear":
+            return z.value(xs)
+        return z.value(env)
 
-    def scalar(self, levels, xs):
+    def scalar(self, levels, xs, env=None):
         den = 0.0
         num = 0.0
-        for h, z in zip(levels, self._z(xs), strict=True):
+        for i, h in enumerate(levels):
+            z = self.zs[i]
+            if not isinstance(z, float):
+                # a piece no rule fired has no value to weigh (a Tsukamoto inverse at 0 is inf)
+                z = float(self._value(z, h, xs, env)) if h > 0.0 else 0.0
             den += h
             num += h * z
         if den <= 0:
             return self.default, True
         return (num / den if self.method == "weighted_average" else num), False
 
-    def vector(self, H, xs):
-        if self.linear:
+    def vector(self, H, xs, env=None):
+        if self.varying:
             Z = np.broadcast_to(self.const, H.shape).copy()
-            for i, z in self.linear:
-                Z[:, i] = z.value(xs)
-            num = (H * Z).sum(axis=1)
+            with np.errstate(all="ignore"):
+                for i, z in self.varying:
+                    fired = H[:, i] > 0.0
+                    Z[:, i] = np.where(fired, self._value(z, H[:, i], xs, env), 0.0)
+                num = (H * Z).sum(axis=1)
         else:
             num = H @ self.const
         den = H.sum(axis=1)

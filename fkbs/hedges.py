@@ -1,7 +1,9 @@
-"""Linguistic hedges, as fuzzylite defines them: `not`, `very`, `somewhat`, `extremely`, `seldom`.
+"""Linguistic hedges, as fuzzylite defines them: `not`, `very`, `somewhat`, `extremely`, `seldom`,
+`any`.
 
 A hedge maps a membership degree to another degree. `very low` is `very(low(x))`; several hedges
-apply from the right (`not very low` is `not(very(low(x)))`).
+apply from the right (`not very low` is `not(very(low(x)))`). `any` stands for a whole term that
+every value belongs to, so `x IS any` is 1 whatever x is, and takes no term after it.
 """
 
 from __future__ import annotations
@@ -12,6 +14,8 @@ from collections.abc import Callable
 import numpy as np
 
 HEDGES = ("not", "very", "somewhat", "extremely", "seldom")
+# `any` is a hedge in fuzzylite, but it replaces the term instead of modifying one.
+ANY = "any"
 
 
 def _extremely(y):
@@ -36,6 +40,7 @@ VECTOR: dict[str, Callable] = {
     "somewhat": np.sqrt,
     "extremely": _extremely,
     "seldom": _seldom,
+    "any": lambda y: np.ones_like(y),
 }
 
 SCALAR: dict[str, Callable[[float], float]] = {
@@ -44,6 +49,7 @@ SCALAR: dict[str, Callable[[float], float]] = {
     "somewhat": math.sqrt,
     "extremely": _extremely_scalar,
     "seldom": _seldom_scalar,
+    "any": lambda y: 1.0,
 }
 
 

@@ -63,11 +63,21 @@ def scalar_hamacher_sum(a: float, b: float) -> float:
     return 1.0 if d == 0.0 else (a + b - 2.0 * a * b) / d
 
 
+def scalar_nilpotent_minimum(a: float, b: float) -> float:
+    return min(a, b) if a + b > 1.0 else 0.0
+
+
+def scalar_nilpotent_maximum(a: float, b: float) -> float:
+    return max(a, b) if a + b < 1.0 else 1.0
+
+
 SCALAR_HELPERS = {
     "_dprod": scalar_drastic_product,
     "_dsum": scalar_drastic_sum,
     "_hprod": scalar_hamacher_product,
     "_hsum": scalar_hamacher_sum,
+    "_nmin": scalar_nilpotent_minimum,
+    "_nmax": scalar_nilpotent_maximum,
 }
 
 _NORMS = [
@@ -105,6 +115,14 @@ _NORMS = [
         "HPROD",
         "hamacher_product",
     ),
+    Norm(
+        "nilpotent_minimum",
+        "t",
+        lambda a, b: np.where(a + b > 1.0, np.minimum(a, b), 0.0),
+        lambda a, b: f"_nmin({a}, {b})",
+        "NMIN",
+        "nilpotent_minimum",
+    ),
     Norm("max", "s", np.maximum, lambda a, b: f"max({a}, {b})", "MAX", "max"),
     Norm(
         "probabilistic_sum",
@@ -133,6 +151,23 @@ _NORMS = [
     ),
     Norm(
         "hamacher_sum", "s", _hamacher_sum, lambda a, b: f"_hsum({a}, {b})", "HSUM", "hamacher_sum"
+    ),
+    Norm(
+        "nilpotent_maximum",
+        "s",
+        lambda a, b: np.where(a + b < 1.0, np.maximum(a, b), 1.0),
+        lambda a, b: f"_nmax({a}, {b})",
+        "NMAX",
+        "nilpotent_maximum",
+    ),
+    # fuzzylite's NormalizedSum and jFuzzyLogic's NSUM: (a + b) / max(1, a + b).
+    Norm(
+        "normalized_sum",
+        "s",
+        lambda a, b: (a + b) / np.maximum(1.0, a + b),
+        lambda a, b: f"(({a}) + ({b})) / max(1.0, ({a}) + ({b}))",
+        "NSUM",
+        "normalized_sum",
     ),
     # Aggregation only: the plain (unbounded) sum MATLAB uses for 'sum'.
     Norm("sum", "s", np.add, lambda a, b: f"({a} + {b})", "SUM", "sum"),
@@ -167,6 +202,13 @@ _ALIASES = {
     "hsum": "hamacher_sum",
     "hamachersum": "hamacher_sum",
     "unboundedsum": "sum",
+    "unbounded_sum": "sum",
+    "nmin": "nilpotent_minimum",
+    "nilpotentminimum": "nilpotent_minimum",
+    "nmax": "nilpotent_maximum",
+    "nilpotentmaximum": "nilpotent_maximum",
+    "nsum": "normalized_sum",
+    "normalizedsum": "normalized_sum",
 }
 
 

@@ -4,9 +4,17 @@
     THEN nurse_call IS yes, record IS yes WITH 0.8
 
 Keywords are case-insensitive (IF THEN IS AND OR NOT WITH, and the hedges very somewhat extremely
-seldom); variable and term names are case-sensitive. NOT binds tighter than AND, AND tighter than
-OR. Consequents are separated by commas (or AND, as fuzzylite writes them). `WITH w` weights the
-rule.
+seldom any); variable and term names are case-sensitive. NOT binds tighter than AND, AND tighter
+than OR. Consequents are separated by commas (or AND, as fuzzylite writes them). `WITH w` weights
+the rule. `x IS any` holds for every x.
+
+Two dialects read more: `Syntax(flat=True)` gives AND and OR one precedence, left to right, as
+jFuzzyLogic's grammar does (`a AND b OR c AND d` is `((a AND b) OR c) AND d`);
+`Syntax(chained=True)` lets an antecedent test an output (fuzzylite's chained rules: the degree is
+the activation that the rules before it gave that output's term); `Syntax(repeated_outputs=True)`
+lets one consequent name an output twice, as jFuzzyLogic allows. The tree is the same whatever the
+syntax, and `Rule.text` always writes this module's own syntax, with parentheses where precedence
+needs them.
 """
 
 from __future__ import annotations
@@ -17,7 +25,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from .errors import RuleSyntaxError
-from .hedges import HEDGES
+from .hedges import ANY, HEDGES
 
 KEYWORDS = {"if", "then", "is", "and", "or", "not", "with"}
 
@@ -26,10 +34,10 @@ _TOKEN = re.compile(
     (?P<ws>[ \t\r\f\v]+)
   | (?P<nl>\n)
   | (?P<comment>//[^\n]*|\#[^\n]*)
-  | (?P<block>\(\*.*?\*\))
+  | (?P<block>\(\*.*?\*\)|/\*.*?\*/)
   | (?P<num>[-+]?(?:\d+(?:\.(?!\.)\d*)?|\.\d+)(?:[eE][-+]?\d+)?)
   | (?P<name>[A-Za-z_][A-Za-z0-9_]*)
-  | (?P<punct>:=|\.\.|[():;,\[\]=])
+  | (?P<punct>:=|\.\.|[():;,\[\]=|+\-*/^%~!{}])
   | (?P<str>'[^'\n]*')
     """,
     re.VERBOSE | re.DOTALL,
@@ -77,13 +85,28 @@ def tokenize(text: str, line: int = 1, column: int = 1) -> list[Token]:
 
 
 @dataclass(frozen=True)
+class Syntax:
+    """What a rule may say beyond the core language (see the module docstring)."""
+
+    flat: bool = False
+    chained: bool = False
+    repeated_outputs: bool = False
+
+
+STRICT = Syntax()
+# What a Rule object built by a reader may hold: the engine re-checks such rules with it.
+PERMISSIVE = Syntax(chained=True, repeated_outputs=True)
+
+
+@dataclass(frozen=True)
 class Proposition:
     variable: str
-    term: str
+    term: str | None  # None only with the hedge `any`, which stands for the term
     hedges: tuple[str, ...] = ()
 
     def text(self) -> str:
-        return " ".join([self.variable, "IS", *self.hedges, self.term])
+        words = [self.variable, "IS", *self.hedges]
+        return " ".join(words if self.term is None else [*words, self.term])
 
 
 @dataclass(frozen=True)
@@ -162,11 +185,14 @@ def _suggest(word: str, names: Sequence[str]) -> list[str]:
 
 
 class _Parser:
-    def __init__(self, tokens, inputs, outputs):
+    def __init__(self, tokens, inputs, outputs, syntax: Syntax = STRICT):
         self.toks = tokens
         self.i = 0
         self.inputs = inputs
         self.outputs = outputs
+        self.syntax = syntax
+        # a chained antecedent may name an output; inputs win when a name is both
+        self.tested = {**outputs, **inputs} if syntax.chained else inputs
 
     @property
     def tok(self) -> Token:
@@ -221,7 +247,7 @@ class _Parser:
             )
         seen = {}
         for c in cons:
-            if c.variable in seen:
+            if c.variable in seen and not self.syntax.repeated_outputs:
                 self.fail(
                     f"output {c.variable!r} appears twice in the consequent", tok=self.toks[0]
                 )
@@ -239,10 +265,22 @@ class _Parser:
         return w
 
     def disjunction(self):
+        if self.syntax.flat:
+            return self.flat()
         ops = [self.conjunction()]
         while self.keyword("or"):
             ops.append(self.conjunction())
         return ops[0] if len(ops) == 1 else Or(tuple(ops))
+
+    def flat(self):
+        """AND and OR at one level, left to right (jFuzzyLogic)."""
+        node = self.factor()
+        while self.tok.kind == "name" and self.tok.lower in ("and", "or"):
+            cls = And if self.tok.lower == "and" else Or
+            self.i += 1
+            right = self.factor()
+            node = cls((*node.operands, right)) if isinstance(node, cls) else cls((node, right))
+        return node
 
     def conjunction(self):
         ops = [self.factor()]
@@ -289,14 +327,20 @@ class _Parser:
         return tok.value
 
     def proposition(self):
-        var = self.variable_name(self.inputs, "input")
+        var = self.variable_name(self.tested, "input or output" if self.syntax.chained else "input")
         self.expect("is")
         hedges = []
-        terms = self.inputs[var]
-        while self.tok.kind == "name" and self.tok.lower in HEDGES and self.tok.value not in terms:
+        terms = self.tested[var]
+        while (
+            self.tok.kind == "name"
+            and self.tok.lower in (*HEDGES, ANY)
+            and self.tok.value not in terms
+        ):
             hedges.append(self.tok.lower)
             self.i += 1
-        return Proposition(var, self.term_name(var, self.inputs, True), tuple(hedges))
+            if hedges[-1] == ANY:
+                return Proposition(var, None, tuple(hedges))
+        return Proposition(var, self.term_name(var, self.tested, True), tuple(hedges))
 
     def consequent(self):
         var = self.variable_name(self.outputs, "output")
@@ -305,10 +349,13 @@ class _Parser:
 
 
 def parse_tokens(
-    tokens: list[Token], inputs: Mapping[str, Sequence[str]], outputs: Mapping[str, Sequence[str]]
+    tokens: list[Token],
+    inputs: Mapping[str, Sequence[str]],
+    outputs: Mapping[str, Sequence[str]],
+    syntax: Syntax = STRICT,
 ) -> Rule:
     """Parse one rule from `tokens` (ending with an "end" token)."""
-    return _Parser(tokens, inputs, outputs).rule()
+    return _Parser(tokens, inputs, outputs, syntax).rule()
 
 
 def parse_rule(
@@ -317,9 +364,10 @@ def parse_rule(
     outputs: Mapping[str, Sequence[str]],
     line: int = 1,
     column: int = 1,
+    syntax: Syntax = STRICT,
 ) -> Rule:
     """Parse `text` against `inputs` / `outputs` (variable name -> its term names)."""
-    return parse_tokens(tokenize(text, line, column), inputs, outputs)
+    return parse_tokens(tokenize(text, line, column), inputs, outputs, syntax)
 
 
 def parse_rules(

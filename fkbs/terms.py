@@ -2,9 +2,12 @@
 
 Parameter orders follow MATLAB's Fuzzy Logic Toolbox (trimf, trapmf, gbellmf, sigmf, smf, ...)
 except `Gaussian(mean, sigma)` and `Gauss2(mean1, sigma1, mean2, sigma2)`, which follow FCL and
-fuzzylite; the `.fis` reader and writer swap them. Every term has `membership(x)` (array in, array
-out) and a scalar twin used by the engine's single-evaluation path. Piecewise-linear terms also
-expose `points()`, which the exact centroid integrates.
+fuzzylite; the `.fis` reader and writer swap them. The terms MATLAB lacks (ramp, spike, cosine,
+concave, binary, arc, semi-ellipse, function) take fuzzylite's parameters in fuzzylite's order.
+Every term has `membership(x)` (array in, array out) and a scalar twin used by the engine's
+single-evaluation path. Piecewise-linear terms also expose `points()`, which the exact centroid
+integrates. Monotonic terms also invert: `tsukamoto(y)` is the x where the term reaches y, as
+fuzzylite's Tsukamoto defuzzification needs.
 """
 
 from __future__ import annotations
@@ -77,6 +80,12 @@ class Term:
         pts = self.points()
         return sorted({p[0] for p in pts}) if pts else list(self.params)
 
+    monotonic: ClassVar[bool] = False
+
+    def tsukamoto(self, y):
+        """The x where a monotonic term reaches degree y (fuzzylite's closed forms)."""
+        raise TypeError(f"term {self.name!r} ({self.kind}) is not monotonic")
+
     def __eq__(self, other):
         return type(self) is type(other) and (self.name, self.params) == (other.name, other.params)
 
@@ -112,10 +121,9 @@ class Triangle(Term):
         a, b, c = self.params
         if not (a <= b <= c):
             self._fail("parameters must satisfy a <= b <= c")
-        if a == c:
-            self._fail("a triangle needs a < c")
 
     def membership(self, x):
+        # a == b == c is a spike, 1 at a only, as MATLAB, fuzzylite and jFuzzyLogic read it
         a, b, c = self.params
         x = np.asarray(x, dtype=float)
         return np.minimum(_up(x, a, b), _down(x, b, c))
@@ -156,8 +164,6 @@ class Trapezoid(Term):
         a, b, c, d = self.params
         if not (a <= b <= c <= d):
             self._fail("parameters must satisfy a <= b <= c <= d")
-        if a == d:
-            self._fail("a trapezoid needs a < d")
 
     def membership(self, x):
         a, b, c, d = self.params
@@ -371,6 +377,13 @@ class Sigmoid(Term):
         a, c = self.params
         return lambda x: _sigmoid_scalar(x, a, c)
 
+    monotonic = True
+
+    def tsukamoto(self, y):
+        a, c = self.params
+        with np.errstate(divide="ignore"):
+            return c + np.log(1.0 / np.asarray(y, dtype=float) - 1.0) / -a
+
 
 class DSigmoid(Term):
     """MATLAB dsigmf: |sigmf(a1, c1) - sigmf(a2, c2)|."""
@@ -451,6 +464,16 @@ class SShape(Term):
         a, b = self.params
         return lambda x: _smf_scalar(x, a, b)
 
+    monotonic = True
+
+    def tsukamoto(self, y):
+        a, b = self.params
+        y = np.asarray(y, dtype=float)
+        with np.errstate(invalid="ignore"):
+            return np.where(
+                y <= 0.5, a + (b - a) * np.sqrt(y / 2.0), b - (b - a) * np.sqrt((1.0 - y) / 2.0)
+            )
+
 
 class ZShape(Term):
     """MATLAB zmf: 1 up to a, quadratic Z down to b, then 0."""
@@ -468,6 +491,16 @@ class ZShape(Term):
     def scalar(self):
         a, b = self.params
         return lambda x: _zmf_scalar(x, a, b)
+
+    monotonic = True
+
+    def tsukamoto(self, y):
+        a, b = self.params
+        y = np.asarray(y, dtype=float)
+        with np.errstate(invalid="ignore"):
+            return np.where(
+                y <= 0.5, b - (b - a) * np.sqrt(y / 2.0), a + (b - a) * np.sqrt((1.0 - y) / 2.0)
+            )
 
 
 class PiShape(Term):
@@ -489,6 +522,277 @@ class PiShape(Term):
     def scalar(self):
         a, b, c, d = self.params
         return lambda x: _smf_scalar(x, a, b) * _zmf_scalar(x, c, d)
+
+
+class DSigmoidPositive(Term):
+    """jFuzzyLogic's DSIGM: max(sigmf(a1, c1) - sigmf(a2, c2), 0), where MATLAB takes |...|."""
+
+    kind = "dsigmoid_positive"
+    param_names = ("a1", "c1", "a2", "c2")
+
+    def membership(self, x):
+        a1, c1, a2, c2 = self.params
+        x = np.asarray(x, dtype=float)
+        return np.maximum(_sigmoid(x, a1, c1) - _sigmoid(x, a2, c2), 0.0)
+
+    def scalar(self):
+        a1, c1, a2, c2 = self.params
+        return lambda x: max(_sigmoid_scalar(x, a1, c1) - _sigmoid_scalar(x, a2, c2), 0.0)
+
+
+class Ramp(Term):
+    """fuzzylite's Ramp: 0 at `start`, 1 at `end`, straight in between (either direction)."""
+
+    kind = "ramp"
+    param_names = ("start", "end")
+    monotonic = True
+
+    def _validate(self):
+        if self.params[0] == self.params[1]:
+            self._fail("a ramp needs start != end")
+
+    def membership(self, x):
+        (x0, y0), (x1, y1) = self.points()
+        return np.interp(np.asarray(x, dtype=float), [x0, x1], [y0, y1])
+
+    def scalar(self):
+        s, e = self.params
+        lo, hi = min(s, e), max(s, e)
+
+        def f(x):
+            if x <= lo:
+                return 0.0 if s < e else 1.0
+            if x >= hi:
+                return 1.0 if s < e else 0.0
+            return (x - s) / (e - s)
+
+        return f
+
+    def points(self):
+        s, e = self.params
+        return [(s, 0.0), (e, 1.0)] if s < e else [(e, 1.0), (s, 0.0)]
+
+    def tsukamoto(self, y):
+        s, e = self.params
+        return s + (e - s) * np.asarray(y, dtype=float)
+
+
+class Spike(Term):
+    """fuzzylite's Spike: exp(-|10 (x - center) / width|)."""
+
+    kind = "spike"
+    param_names = ("center", "width")
+
+    def _validate(self):
+        if self.params[1] == 0:
+            self._fail("width must not be zero")
+
+    def membership(self, x):
+        c, w = self.params
+        return np.exp(-np.abs(10.0 / w * (np.asarray(x, dtype=float) - c)))
+
+    def scalar(self):
+        c, w = self.params
+        k = 10.0 / w
+        return lambda x: math.exp(-abs(k * (x - c)))
+
+
+class Cosine(Term):
+    """fuzzylite's Cosine: (1 + cos(2 pi (x - center) / width)) / 2 within width / 2 of center.
+
+    jFuzzyLogic's `COSINE half c` is `Cosine(c, 2 * half)`.
+    """
+
+    kind = "cosine"
+    param_names = ("center", "width")
+
+    def _validate(self):
+        if not self.params[1] > 0:
+            self._fail("width must be positive")
+
+    def membership(self, x):
+        c, w = self.params
+        x = np.asarray(x, dtype=float)
+        inside = np.abs(x - c) <= 0.5 * w
+        return np.where(inside, 0.5 * (1.0 + np.cos(2.0 * math.pi / w * (x - c))), 0.0)
+
+    def scalar(self):
+        c, w = self.params
+        k = 2.0 * math.pi / w
+        return lambda x: 0.5 * (1.0 + math.cos(k * (x - c))) if abs(x - c) <= 0.5 * w else 0.0
+
+
+class Concave(Term):
+    """fuzzylite's Concave: (e - i) / (2e - i - x) below `end` when it rises (i <= e), 1 beyond;
+    mirrored when it falls (i > e)."""
+
+    kind = "concave"
+    param_names = ("inflection", "end")
+    monotonic = True
+
+    def membership(self, x):
+        i, e = self.params
+        x = np.asarray(x, dtype=float)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            if i <= e:
+                return np.where(x < e, (e - i) / (2.0 * e - i - x), 1.0)
+            return np.where(x > e, (i - e) / (i - 2.0 * e + x), 1.0)
+
+    def scalar(self):
+        i, e = self.params
+        if i <= e:
+            return lambda x: (e - i) / (2.0 * e - i - x) if x < e else 1.0
+        return lambda x: (i - e) / (i - 2.0 * e + x) if x > e else 1.0
+
+    def tsukamoto(self, y):
+        i, e = self.params
+        with np.errstate(divide="ignore"):
+            return (i - e) / np.asarray(y, dtype=float) + 2.0 * e - i
+
+
+class Binary(Term):
+    """fuzzylite's Binary: 1 from `start` towards `direction` (which may be +-inf), else 0."""
+
+    kind = "binary"
+    param_names = ("start", "direction")
+
+    def __init__(self, name: str, start: float, direction: float):
+        self.name = str(name)
+        try:
+            self.params = (_num(start), _num(direction))
+        except (TypeError, ValueError) as exc:
+            raise TermParameterError(f"term {self.name!r} (binary): {exc}") from None
+        if not math.isfinite(self.params[0]) or math.isnan(self.params[1]):
+            raise TermParameterError(
+                f"term {self.name!r} (binary): start must be finite and direction a number"
+            )
+        if self.params[0] == self.params[1]:
+            self._fail("direction must differ from start")
+
+    def membership(self, x):
+        s, d = self.params
+        x = np.asarray(x, dtype=float)
+        return (x >= s if d > s else x <= s).astype(float)
+
+    def scalar(self):
+        s, d = self.params
+        if d > s:
+            return lambda x: 1.0 if x >= s else 0.0
+        return lambda x: 1.0 if x <= s else 0.0
+
+    def points(self):
+        s, d = self.params
+        return [(s, 0.0), (s, 1.0)] if d > s else [(s, 1.0), (s, 0.0)]
+
+
+class Arc(Term):
+    """fuzzylite 8's Arc: a quarter circle from 0 at `start` up to 1 at `end`, flat beyond."""
+
+    kind = "arc"
+    param_names = ("start", "end")
+    monotonic = True
+
+    def _validate(self):
+        if self.params[0] == self.params[1]:
+            self._fail("an arc needs start != end")
+
+    def membership(self, x):
+        s, e = self.params
+        x = np.asarray(x, dtype=float)
+        r = e - s
+        lo, hi = min(s, e), max(s, e)
+        inside = (x >= lo) & (x <= hi)
+        beyond = (x > e) if s < e else (x < e)
+        with np.errstate(invalid="ignore"):
+            arc = np.sqrt(np.maximum(r * r - (x - e) ** 2, 0.0)) / abs(r)
+        return np.where(inside, arc, beyond.astype(float))
+
+    def scalar(self):
+        f = self.membership
+        return lambda x: float(f(x))
+
+    def tsukamoto(self, y):
+        s, e = self.params
+        r = e - s
+        sign = -1.0 if s < e else 1.0
+        return e + sign * np.sqrt(r * r - (np.asarray(y, dtype=float) * r) ** 2)
+
+
+class SemiEllipse(Term):
+    """fuzzylite 8's SemiEllipse: half an ellipse over [start, end], 1 at the middle."""
+
+    kind = "semiellipse"
+    param_names = ("start", "end")
+
+    def _validate(self):
+        if self.params[0] == self.params[1]:
+            self._fail("a semi-ellipse needs start != end")
+
+    def membership(self, x):
+        s, e = min(self.params), max(self.params)
+        r = 0.5 * (e - s)
+        c = s + r
+        x = np.asarray(x, dtype=float)
+        inside = (x >= s) & (x <= e)
+        return np.where(inside, np.sqrt(np.maximum(r * r - (x - c) ** 2, 0.0)) / r, 0.0)
+
+    def scalar(self):
+        s, e = min(self.params), max(self.params)
+        r = 0.5 * (e - s)
+        c = s + r
+        return lambda x: math.sqrt(max(r * r - (x - c) ** 2, 0.0)) / r if s <= x <= e else 0.0
+
+
+class Function(Term):
+    """A term given by a formula (see `fkbs.formula`).
+
+    On an input, or on a Mamdani output, the formula is the membership function of `x`. On a
+    Takagi-Sugeno output it gives the output's value for the rule from the engine's variables
+    (inputs, and outputs computed before this one), like fuzzylite's Function and jFuzzyLogic's
+    FUNCTION terms. It is a Sugeno term exactly when it does not use `x`.
+    """
+
+    kind = "function"
+    param_names = ()
+
+    def __init__(self, name: str, formula, *, jfuzzylogic: bool = False):
+        from .formula import Formula
+
+        self.name = str(name)
+        if isinstance(formula, Formula):
+            self.formula = formula
+        else:
+            try:
+                self.formula = Formula(str(formula), jfuzzylogic=jfuzzylogic)
+            except TermParameterError as exc:
+                raise TermParameterError(f"term {self.name!r} (function): {exc}") from None
+        self.params = ()
+        self.sugeno = not self.formula.uses("x")
+
+    def membership(self, x):
+        if self.formula.names - {"x"}:
+            raise TypeError(
+                f"term {self.name!r}: its formula uses {', '.join(sorted(self.formula.names))}, "
+                "so it is not a membership function of x alone"
+            )
+        x = np.asarray(x, dtype=float)
+        return np.broadcast_to(self.formula.evaluate({"x": x}), x.shape).astype(float)
+
+    def value(self, env):
+        """The formula over `env` (variable name -> value), for Takagi-Sugeno outputs."""
+        return self.formula.evaluate(env)
+
+    def breakpoints(self):
+        return []
+
+    def __eq__(self, other):
+        return type(other) is Function and (self.name, self.formula) == (other.name, other.formula)
+
+    def __hash__(self):
+        return hash((Function, self.name, self.formula.text))
+
+    def __repr__(self):
+        return f"Function({self.name!r}, {self.formula.text!r})"
 
 
 class Singleton(Term):
@@ -573,6 +877,15 @@ TERM_TYPES: dict[str, type[Term]] = {
         SShape,
         ZShape,
         PiShape,
+        DSigmoidPositive,
+        Ramp,
+        Spike,
+        Cosine,
+        Concave,
+        Binary,
+        Arc,
+        SemiEllipse,
+        Function,
         Singleton,
         Constant,
         Linear,
@@ -591,4 +904,8 @@ def make(kind: str, name: str, params: Sequence[float]) -> Term:
         if len(params) % 2:
             raise TermParameterError(f"term {name!r} (points): needs pairs of numbers")
         return PiecewiseLinear(name, list(zip(params[::2], params[1::2], strict=True)))
+    if cls is Function:
+        raise TermParameterError(f"term {name!r} (function): is made from a formula, not numbers")
+    if cls is Binary and len(params) != 2:
+        raise TermParameterError(f"term {name!r} (binary) takes 2 parameters (start, direction)")
     return cls(name, *params)
