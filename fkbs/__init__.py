@@ -51,8 +51,9 @@ from .errors import (
     RuleSyntaxError,
     TermParameterError,
 )
-from .fcl import dumps_fcl, loads_fcl
+from .fcl import dumps_fcl, dumps_fcl_all, loads_fcl, loads_fcl_all
 from .fis import dumps_fis, loads_fis
+from .fll import dumps_fll, loads_fll
 from .rules import Rule, parse_rule
 from .terms import (
     Bell,
@@ -75,32 +76,67 @@ from .terms import (
 )
 from .variables import InputVariable, OutputVariable
 
+FORMATS = (".fcl", ".fis", ".fll")
+
 
 def _format(path: Path) -> str:
     suffix = path.suffix.lower()
-    if suffix not in (".fcl", ".fis"):
-        raise FileFormatError(f"unknown file type {path.suffix!r}: use .fcl or .fis", 0, str(path))
+    if suffix not in FORMATS:
+        raise FileFormatError(
+            f"unknown file type {path.suffix!r}: use .fcl, .fis or .fll", 0, str(path)
+        )
     return suffix
 
 
-def load(path: str | Path, *, errors: list | None = None) -> Engine:
-    """Load an engine from a `.fcl` or `.fis` file."""
-    path = Path(path)
-    suffix = _format(path)
+def _text(path: Path) -> str:
     try:
-        text = path.read_text(encoding="utf-8")
+        return path.read_text(encoding="utf-8-sig")
     except OSError as exc:
         raise FileFormatError(f"cannot read file: {exc.strerror or exc}", 0, str(path)) from None
     except UnicodeDecodeError:
         raise FileFormatError("file is not UTF-8 text", 0, str(path)) from None
-    loader = loads_fcl if suffix == ".fcl" else loads_fis
+
+
+def load(
+    path: str | Path,
+    *,
+    errors: list | None = None,
+    dialect: str | None = None,
+    block: str | None = None,
+) -> Engine:
+    """Load an engine from a `.fcl`, `.fis` or `.fll` file.
+
+    An FCL file is read in `dialect` ("iec", "jfuzzylogic" or "fuzzylite"), or in the one its text
+    shows when None; one with several function blocks needs `block` (or `load_all`).
+    """
+    path = Path(path)
+    suffix = _format(path)
+    text = _text(path)
+    if suffix == ".fcl":
+        return loads_fcl(text, path=str(path), errors=errors, dialect=dialect, block=block)
+    loader = loads_fis if suffix == ".fis" else loads_fll
     return loader(text, path=str(path), errors=errors)
 
 
-def dump(engine: Engine, path: str | Path) -> None:
-    """Write `engine` to a `.fcl` or `.fis` file (chosen by the suffix)."""
+def load_all(
+    path: str | Path, *, errors: list | None = None, dialect: str | None = None
+) -> dict[str, Engine]:
+    """Every engine in a file, by name: each function block of an FCL file, in file order."""
     path = Path(path)
-    text = dumps_fcl(engine) if _format(path) == ".fcl" else dumps_fis(engine)
+    if _format(path) == ".fcl":
+        return loads_fcl_all(_text(path), path=str(path), errors=errors, dialect=dialect)
+    engine = load(path, errors=errors)
+    return {engine.name: engine}
+
+
+def dump(engine: Engine, path: str | Path, *, dialect: str = "iec") -> None:
+    """Write `engine` to a `.fcl` (in `dialect`), `.fis` or `.fll` file, chosen by the suffix."""
+    path = Path(path)
+    suffix = _format(path)
+    if suffix == ".fcl":
+        text = dumps_fcl(engine, dialect)
+    else:
+        text = dumps_fis(engine) if suffix == ".fis" else dumps_fll(engine)
     path.write_text(text, encoding="utf-8")
 
 
@@ -137,9 +173,14 @@ __all__ = [
     "ZShape",
     "dump",
     "dumps_fcl",
+    "dumps_fcl_all",
     "dumps_fis",
+    "dumps_fll",
     "load",
+    "load_all",
     "loads_fcl",
+    "loads_fcl_all",
     "loads_fis",
+    "loads_fll",
     "parse_rule",
 ]

@@ -172,7 +172,9 @@ class Engine:
                 f"unknown discretisation {discretisation!r}; valid: {', '.join(DISCRETISATIONS)}"
             )
         self.discretisation = discretisation
-        # What the reader of a file decided where dialects disagree; `fkbs check` prints it.
+        # The dialect of the file it was read from, and what its reader decided where dialects
+        # disagree; `fkbs check` prints both.
+        self.dialect: str | None = None
         self.notes: list[str] = []
         self.rules: list[Rule] = []
         self._compile([self._check_rule(r) for r in rules])
@@ -233,6 +235,7 @@ class Engine:
             discretisation=discretisation,
             description=self.description,
         )
+        copy.dialect = self.dialect
         copy.notes = list(self.notes)
         return copy
 
@@ -299,7 +302,7 @@ class Engine:
         # Chained rules (fuzzylite): a proposition on an output is the activation that the rules
         # before this one gave that term, accumulated with the output's norm (a sum when a
         # weighted output has none).
-        concluded: dict[tuple[str, str], list[int]] = {}
+        concluded: dict[tuple[str, str], list[tuple[int, tuple]]] = {}
         chained_norms = {}
         for o in self.outputs:
             chained_norms[o.name] = (
@@ -316,11 +319,11 @@ class Engine:
             if not earlier:
                 code = "0.0" if scalar else "_zero"
             elif scalar:
-                code = _fold_scalar(norm, [f"s{q}" for q in earlier])
+                code = _fold_scalar(norm, [level(q, h, True) for q, h in earlier])
             else:
-                code = f"s{earlier[0]}"
-                for q in earlier[1:]:
-                    code = f"{acc_names[p.variable]}({code}, s{q})"
+                code = level(*earlier[0], False)
+                for q, h in earlier[1:]:
+                    code = f"{acc_names[p.variable]}({code}, {level(q, h, False)})"
             if scalar:
                 for h in reversed(p.hedges):
                     code = _HEDGE_CODE[h].format(code)
@@ -330,6 +333,19 @@ class Engine:
                 vns[key] = p.hedges
                 return f"_hedge({key}, {code})"
             return code
+
+        def level(r, hedges, scalar):
+            """A rule's strength as one consequent takes it, through that consequent's hedges."""
+            code = f"s{r}"
+            if not hedges:
+                return code
+            if scalar:
+                for h in reversed(hedges):
+                    code = _HEDGE_CODE[h].format(code)
+                return code
+            key = f"_hedgesl{len(vns)}"
+            vns[key] = hedges
+            return f"_hedge({key}, {code})"
 
         def s_expr(node):
             if isinstance(node, Proposition):
@@ -356,7 +372,7 @@ class Engine:
             s_lines.append(f"    s{r} = {s_expr(rule.antecedent)}{w}")
             v_lines.append(f"    s{r} = {v_expr(rule.antecedent)}{w} + _zero")
             for c in rule.consequents:
-                concluded.setdefault((c.variable, c.term), []).append(r)
+                concluded.setdefault((c.variable, c.term), []).append((r, c.hedges))
 
         plans = []
         s_levels, v_levels = [], []
@@ -371,10 +387,10 @@ class Engine:
                     s_lv.append("0.0")
                     v_lv.append("_zero")
                 else:
-                    s_lv.append(_fold_scalar(norm, [f"s{i}" for i in idx]))
-                    acc = f"s{idx[0]}"
-                    for i in idx[1:]:
-                        acc = f"{key}({acc}, s{i})"
+                    s_lv.append(_fold_scalar(norm, [level(r, h, True) for r, h in idx]))
+                    acc = level(*idx[0], False)
+                    for r, h in idx[1:]:
+                        acc = f"{key}({acc}, {level(r, h, False)})"
                     v_lv.append(acc)
             s_levels.append("(" + "".join(f"{c}, " for c in s_lv) + ")")
             v_levels.append("(" + "".join(f"{c}, " for c in v_lv) + ")")
@@ -405,8 +421,8 @@ class Engine:
         return self.resolution or o.resolution or DISCRETISATIONS[self.discretisation]
 
     def _plan(self, o: OutputVariable, rules: list[Rule]):
-        """Defuzzification plan for output `o`, the rules whose strengths feed each plan piece,
-        and the norm that combines the strengths of one piece."""
+        """Defuzzification plan for output `o`, the (rule, consequent hedges) whose strengths feed
+        each plan piece, and the norm that combines the strengths of one piece."""
         pairs = [
             (r, c) for r, rule in enumerate(rules) for c in rule.consequents if c.variable == o.name
         ]
@@ -415,7 +431,7 @@ class Engine:
             return WeightedPlan(o, []), [], agg
         if o.is_sugeno or o.weighted:
             if o.aggregation is None:
-                groups = [[r] for r, _ in pairs]
+                groups = [[(r, c.hedges)] for r, c in pairs]
                 terms = [o.term(c.term) for _, c in pairs]
             else:
                 # one piece per position: terms defined alike accumulate together (jFuzzyLogic
@@ -423,16 +439,16 @@ class Engine:
                 by_key: dict = {}
                 for r, c in pairs:
                     t = o.term(c.term)
-                    by_key.setdefault(_position(t), (t, []))[1].append(r)
+                    by_key.setdefault(_position(t), (t, []))[1].append((r, c.hedges))
                 terms = [t for t, _ in by_key.values()]
                 groups = [idx for _, idx in by_key.values()]
             return WeightedPlan(o, [self._z(o, t) for t in terms]), groups, agg
         if agg.name == "max":
             names = list(dict.fromkeys(c.term for _, c in pairs))
-            groups = [[r for r, c in pairs if c.term == n] for n in names]
+            groups = [[(r, c.hedges) for r, c in pairs if c.term == n] for n in names]
         else:
             names = [c.term for _, c in pairs]
-            groups = [[r] for r, _ in pairs]
+            groups = [[(r, c.hedges)] for r, c in pairs]
         terms = [o.term(n) for n in names]
         if self.discretisation is not None:
             plan = SampledPlan(

@@ -12,9 +12,10 @@ Two dialects read more: `Syntax(flat=True)` gives AND and OR one precedence, lef
 jFuzzyLogic's grammar does (`a AND b OR c AND d` is `((a AND b) OR c) AND d`);
 `Syntax(chained=True)` lets an antecedent test an output (fuzzylite's chained rules: the degree is
 the activation that the rules before it gave that output's term); `Syntax(repeated_outputs=True)`
-lets one consequent name an output twice, as jFuzzyLogic allows. The tree is the same whatever the
-syntax, and `Rule.text` always writes this module's own syntax, with parentheses where precedence
-needs them.
+lets one consequent name an output twice, as jFuzzyLogic allows; `Syntax(consequent_hedges=True)`
+lets a hedge modify the strength a rule gives one output (`THEN y IS very high`), as fuzzylite does.
+The tree is the same whatever the syntax, and `Rule.text` always writes this module's own syntax,
+with parentheses where precedence needs them.
 """
 
 from __future__ import annotations
@@ -91,11 +92,12 @@ class Syntax:
     flat: bool = False
     chained: bool = False
     repeated_outputs: bool = False
+    consequent_hedges: bool = False
 
 
 STRICT = Syntax()
 # What a Rule object built by a reader may hold: the engine re-checks such rules with it.
-PERMISSIVE = Syntax(chained=True, repeated_outputs=True)
+PERMISSIVE = Syntax(chained=True, repeated_outputs=True, consequent_hedges=True)
 
 
 @dataclass(frozen=True)
@@ -143,9 +145,10 @@ def _wrap(node, types, always=False) -> str:
 class Consequent:
     variable: str
     term: str
+    hedges: tuple[str, ...] = ()  # applied to the rule's strength for this output only
 
     def text(self) -> str:
-        return f"{self.variable} IS {self.term}"
+        return " ".join([self.variable, "IS", *self.hedges, self.term])
 
 
 @dataclass(frozen=True)
@@ -345,7 +348,17 @@ class _Parser:
     def consequent(self):
         var = self.variable_name(self.outputs, "output")
         self.expect("is")
-        return Consequent(var, self.term_name(var, self.outputs, False))
+        hedges = []
+        terms = self.outputs[var]
+        while (
+            self.syntax.consequent_hedges
+            and self.tok.kind == "name"
+            and self.tok.lower in HEDGES
+            and self.tok.value not in terms
+        ):
+            hedges.append(self.tok.lower)
+            self.i += 1
+        return Consequent(var, self.term_name(var, self.outputs, False), tuple(hedges))
 
 
 def parse_tokens(

@@ -1,8 +1,9 @@
 """Input and output variables: a name, a range [minimum, maximum] and named terms.
 
 A variable may have no terms: jFuzzyLogic and fuzzylite files declare inputs that only a linear or
-function term reads, and outputs that always answer their default. Such a variable may also have an
-empty range (minimum == maximum).
+function term reads, and outputs that always answer their default. A range may be empty (minimum
+== maximum), as fuzzylite allows: an input then always reads that value, and a Mamdani output has
+nothing to integrate.
 """
 
 from __future__ import annotations
@@ -27,9 +28,9 @@ class Variable:
         if not (math.isfinite(self.minimum) and math.isfinite(self.maximum)):
             raise DefinitionError(f"variable {self.name!r}: range must be finite")
         self.terms = list(terms)
-        if not (self.minimum < self.maximum or (not self.terms and self.minimum == self.maximum)):
+        if not self.minimum <= self.maximum:
             raise DefinitionError(
-                f"variable {self.name!r}: range needs minimum < maximum "
+                f"variable {self.name!r}: range needs minimum <= maximum "
                 f"(got {self.minimum:g} .. {self.maximum:g})"
             )
         names = [t.name for t in self.terms]
