@@ -20,7 +20,11 @@ it).
       bisector = mean of the points where the running sum is nearest half, maxima among the
       positive samples;
     - "jfuzzylogic": N points from the minimum on, (max - min) / N apart, the maximum excluded;
-      centroid as above, bisector by jFuzzyLogic's walk from both ends, maxima as fuzzylite.
+      centroid as above, bisector by jFuzzyLogic's walk from both ends, maxima as fuzzylite;
+    - "fuzzylite6": the points of "fuzzylite", with fuzzylite 6's own bisector (a walk from both
+      ends, weighted back), mean of maximum (the middle of the first plateau) and smallest and
+      largest of maximum, comparing with its tolerance of 1e-6. (The engine adds that a rule
+      fires only above 1e-6, as fuzzylite's C++ engine has it.)
   Also the fallback of exact integration for any other Mamdani output (curved terms, other
   norms): "fine", 10001 points with the centroid integrated by the trapezoidal rule.
 * `WeightedPlan` — Takagi-Sugeno outputs (constant / linear / singleton / function terms) and the
@@ -39,7 +43,9 @@ from types import SimpleNamespace
 import numpy as np
 
 # Each integrating engine's usual number of points, when neither the caller nor the file says.
-DISCRETISATIONS = {"matlab": 101, "fuzzylite": 1000, "jfuzzylogic": 1000}
+DISCRETISATIONS = {"matlab": 101, "fuzzylite": 1000, "fuzzylite6": 100, "jfuzzylogic": 1000}
+# fuzzylite 6's tolerance when it compares two degrees
+FUZZYLITE6_TOLERANCE = 1e-6
 
 
 def _pl_limits(points, x0, x1):
@@ -479,6 +485,9 @@ def sampled_defuzz(method: str, x, y, weights=None, mode: str = "matlab"):
     """
     total = y.sum(axis=1)
     ok = total > 0
+    if mode == "fuzzylite6" and method != "centroid":
+        v = np.array([_fuzzylite6(method, x, row) for row in y])
+        return np.where(ok, v, np.nan), ok
     with np.errstate(divide="ignore", invalid="ignore"):
         if method == "centroid":
             v = (y @ x) / total if weights is None else (y @ (weights * x)) / (y @ weights)
@@ -486,7 +495,7 @@ def sampled_defuzz(method: str, x, y, weights=None, mode: str = "matlab"):
             v = _bisector(mode, x, y, total)
         else:
             peak = y.max(axis=1, keepdims=True)
-            at_max = (y == peak) & (y > 0) if mode in ("fuzzylite", "jfuzzylogic") else y == peak
+            at_max = (y == peak) & (y > 0) if mode != "matlab" else y == peak
             if method == "som":
                 v = x[np.argmax(at_max, axis=1)]
             elif method == "lom":
@@ -523,10 +532,50 @@ def _jfuzzylogic_walk(x, values) -> float:
     return x[low] if left > 0 else math.nan
 
 
+def _fuzzylite6(method: str, x, y) -> float:
+    """fuzzylite 6's bisector and maxima over the samples y at the midpoints x, step by step."""
+    tol = FUZZYLITE6_TOLERANCE
+    if method == "bisector":
+        n = len(x)
+        low = high = 0
+        left = right = 0.0
+        x_left, x_right = x[0], x[-1]
+        for _ in range(n):
+            if left <= right or abs(left - right) < tol:
+                x_left = x[low]
+                left += y[low]
+                low += 1
+            else:
+                x_right = x[n - 1 - high]
+                right += y[n - 1 - high]
+                high += 1
+        total = left + right
+        return (left * x_right + right * x_left) / total if total else math.nan
+    peak = -1.0
+    first = last = x[0]
+    plateau = False
+    for xi, yi in zip(x, y, strict=True):
+        above = yi > peak and abs(yi - peak) >= tol
+        level = abs(yi - peak) < tol
+        if method == "som":
+            if above:
+                first, peak = xi, yi
+        elif method == "lom":
+            if above or level:
+                last, peak = xi, yi
+        elif above:
+            peak, first, last, plateau = yi, xi, xi, True
+        elif plateau and level:
+            last = xi
+        elif yi < peak:
+            plateau = False
+    return {"som": first, "lom": last}.get(method, 0.5 * (first + last))
+
+
 def sample_points(mode: str, minimum: float, maximum: float, resolution: int):
     """Where the engine `mode` samples an output range, and the trapezoidal weights if it
     integrates."""
-    if mode == "fuzzylite":
+    if mode in ("fuzzylite", "fuzzylite6"):
         dx = (maximum - minimum) / resolution
         return minimum + (np.arange(resolution) + 0.5) * dx, None
     if mode == "jfuzzylogic":
@@ -580,6 +629,36 @@ class SampledPlan:
         return self.x.copy(), self._sets(np.array([levels], dtype=float))[0]
 
 
+def tsukamoto6(t, w, lo: float, hi: float):
+    """fuzzylite 6's inverses of monotonic terms, as it computed them (and published its numbers
+    with): a sigmoid at 0 or 1 goes to the end of the range; a concave term inverts its own
+    membership of w; an S or Z shape takes whichever of two candidates lands nearer w."""
+    tol = FUZZYLITE6_TOLERANCE
+    p = t.params
+    with np.errstate(all="ignore"):
+        if t.kind == "sigmoid":
+            a, c = p
+            up = a >= 0
+            inner = c + np.log(1.0 / w - 1.0) / -a
+            return np.where(
+                np.abs(w - 1.0) < tol,
+                hi if up else lo,
+                np.where(np.abs(w) < tol, lo if up else hi, inner),
+            )
+        if t.kind == "concave":
+            i, e = p
+            return (i - e) / t.membership(w) + 2.0 * e - i
+        if t.kind in ("sshape", "zshape"):
+            s, e = p
+            d2 = (e - s) ** 2
+            rising, falling = np.sqrt(0.5 * w * d2), np.sqrt(-0.5 * (w - 1.0) * d2)
+            a = s + (rising if t.kind == "sshape" else falling)
+            b = e + (falling if t.kind == "sshape" else rising)
+            nearer_a = np.abs(w - t.membership(a)) < np.abs(w - t.membership(b))
+            return np.where(nearer_a, a, b)
+    return t.tsukamoto(w)
+
+
 class WeightedPlan:
     """Weighted average / sum of per-piece values z: constants, linear or function terms, term
     centroids, or a monotonic term's inverse (Tsukamoto)."""
@@ -597,6 +676,8 @@ class WeightedPlan:
 
     def _value(self, z, w, xs, env):
         if isinstance(z, tuple):
+            if z[0] == "tsukamoto6":
+                return tsukamoto6(z[1], np.asarray(w, dtype=float), z[2], z[3])
             return z[1].tsukamoto(w)
         if z.kind == "linear":
             return z.value(xs)

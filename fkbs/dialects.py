@@ -215,6 +215,26 @@ def fuzzylite_rule(rule):
     return type(rule)(rule.antecedent, tuple(consequents), rule.weight)
 
 
+def fuzzylite_pieces(rule) -> list:
+    """The rule as fuzzylite must read it back: each consequent's hedges written as what it adds
+    to the hedges before it (the inverse of `fuzzylite_rule`). Where a consequent's hedges do not
+    extend the previous ones, or an output comes again, the rule is cut in two, which evaluates
+    the same."""
+    pieces, current, seen, prev = [], [], set(), ()
+    for c in rule.consequents:
+        chain = c.hedges
+        extends = len(chain) >= len(prev) and chain[len(chain) - len(prev) :] == prev
+        if current and (c.variable in seen or not extends):
+            pieces.append(current)
+            current, seen, prev = [], set(), ()
+        delta = chain[: len(chain) - len(prev)]
+        current.append(type(c)(c.variable, c.term, delta))
+        seen.add(c.variable)
+        prev = chain
+    pieces.append(current)
+    return [type(rule)(rule.antecedent, tuple(cs), rule.weight) for cs in pieces]
+
+
 def check(dialect: str | None) -> str | None:
     if dialect is not None and dialect not in DIALECTS:
         from .errors import FileFormatError

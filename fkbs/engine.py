@@ -19,7 +19,14 @@ import numpy as np
 
 from . import hedges as _hedges
 from . import norms as _norms
-from .defuzzifiers import DISCRETISATIONS, ExactPlan, SampledPlan, WeightedPlan, segments_defuzz
+from .defuzzifiers import (
+    DISCRETISATIONS,
+    FUZZYLITE6_TOLERANCE,
+    ExactPlan,
+    SampledPlan,
+    WeightedPlan,
+    segments_defuzz,
+)
 from .errors import DefinitionError, InputError
 from .rules import (
     PERMISSIVE,
@@ -128,7 +135,9 @@ class Engine:
     defuzzified exactly and others are integrated on a fine grid. `discretisation` reproduces an
     integrating engine instead: "matlab" samples N points including both ends, "fuzzylite" the
     midpoints of N intervals, "jfuzzylogic" N points from the minimum on, one step apart, stopping
-    short of the maximum; each with that engine's own centroid, bisector and maxima. N is
+    short of the maximum; each with that engine's own centroid, bisector and maxima. "fuzzylite6"
+    is fuzzylite 6's C++ engine, whose numbers fuzzylite 6 and 7 publish: fuzzylite's points, its
+    older maxima and bisector, and rules that fire only from a strength of 1e-6. N is
     `resolution`, else the output's own `resolution` (from its file), else the engine's usual
     default (`DISCRETISATIONS`). `resolution=N` alone means "matlab", as it always has.
     """
@@ -298,6 +307,7 @@ class Engine:
                 f"    p{j} = _hedge(_hedges{j}, {vbase})" if hedges else f"    p{j} = {vbase}"
             )
         cj, dj = self.conjunction, self.disjunction
+        threshold = FUZZYLITE6_TOLERANCE if self.discretisation == "fuzzylite6" else None
 
         # Chained rules (fuzzylite): a proposition on an output is the activation that the rules
         # before this one gave that term, accumulated with the output's norm (a sum when a
@@ -337,6 +347,12 @@ class Engine:
         def level(r, hedges, scalar):
             """A rule's strength as one consequent takes it, through that consequent's hedges."""
             code = f"s{r}"
+            if threshold:  # fuzzylite's C++ engine fires a rule only above its tolerance
+                code = (
+                    f"({code} if {code} >= {threshold!r} else 0.0)"
+                    if scalar
+                    else f"_np.where({code} >= {threshold!r}, {code}, 0.0)"
+                )
             if not hedges:
                 return code
             if scalar:
@@ -486,6 +502,8 @@ class Engine:
                 )
             return t
         if o.tsukamoto:
+            if self.discretisation == "fuzzylite6":
+                return ("tsukamoto6", t, o.minimum, o.maximum)
             return ("tsukamoto", t)
         mode = self.discretisation
         return _term_centroid(o, t, None if mode is None else self._resolution_of(o), mode)

@@ -1122,7 +1122,7 @@ def fuzzylite_parameters(t) -> list[float]:
     return params
 
 
-def _antecedent_text(node, dialect: str) -> str:
+def antecedent_text(node, dialect: str) -> str:
     """An antecedent in the dialect's rule syntax (jFuzzyLogic: every group in parentheses, since
     its AND and OR share a level; fuzzylite: lower-case keywords, hedges only)."""
     if isinstance(node, Proposition):
@@ -1133,14 +1133,17 @@ def _antecedent_text(node, dialect: str) -> str:
         return " ".join([node.variable, "is", *node.hedges, *([node.term] if node.term else [])])
     if isinstance(node, Not):
         if dialect == "fuzzylite":
-            raise ExportError("fuzzylite has no NOT over a group, only the hedge 'not'")
-        return f"NOT ({_antecedent_text(node.operand, dialect)})"
+            if not isinstance(node.operand, Proposition):
+                raise ExportError("fuzzylite has no NOT over a group, only the hedge 'not'")
+            p = node.operand
+            return antecedent_text(Proposition(p.variable, p.term, ("not", *p.hedges)), dialect)
+        return f"NOT ({antecedent_text(node.operand, dialect)})"
     word = " AND " if isinstance(node, And) else " OR "
     if dialect == "fuzzylite":
         word = word.lower()
     parts = []
     for o in node.operands:
-        text = _antecedent_text(o, dialect)
+        text = antecedent_text(o, dialect)
         wrap = isinstance(o, And | Or) and (dialect == "jfuzzylogic" or isinstance(o, Or))
         parts.append(f"({text})" if wrap else text)
     return word.join(parts)
@@ -1149,11 +1152,15 @@ def _antecedent_text(node, dialect: str) -> str:
 def _rule_text(rule, dialect: str) -> str:
     if dialect == "iec":
         return rule.text
-    ante = _antecedent_text(rule.antecedent, dialect)
+    ante = antecedent_text(rule.antecedent, dialect)
     if dialect == "fuzzylite":
-        cons = " and ".join(f"{c.variable} is {c.term}" for c in rule.consequents)
+        cons = " and ".join(
+            " ".join([c.variable, "is", *c.hedges, c.term]) for c in rule.consequents
+        )
         weight = "" if rule.weight == 1.0 else f" with {fmt(rule.weight)}"
         return f"if {ante} then {cons}{weight}"
+    if any(c.hedges for c in rule.consequents):
+        raise ExportError(f"jFuzzyLogic has no hedges: {rule.text}")
     cons = ", ".join(f"{c.variable} IS {c.term}" for c in rule.consequents)
     weight = "" if rule.weight == 1.0 else f" WITH {fmt(rule.weight)}"
     return f"IF {ante} THEN {cons}{weight}"
@@ -1187,7 +1194,7 @@ def _propositions(node):
     return propositions(node)
 
 
-def _weighted_check(o, dialect: str):
+def check_weighted(o, dialect: str):
     if not (o.is_sugeno or o.weighted):
         return
     mamdani = [t.name for t in o.terms if not (t.sugeno or t.kind == "singleton")]
@@ -1214,8 +1221,14 @@ def dumps_fcl_all(engines, dialect: str = "iec") -> str:
     return "\n".join(head) + "\n".join(blocks)
 
 
+def block_name(engine: Engine) -> str:
+    """The engine's name as FCL can write it (an identifier)."""
+    kept = "".join(c for c in engine.name if c.isalnum() or c == "_") or "engine"
+    return f"_{kept}" if kept[0].isdigit() else kept
+
+
 def _iec_block(engine: Engine) -> str:
-    out = [f"FUNCTION_BLOCK {engine.name}", ""]
+    out = [f"FUNCTION_BLOCK {block_name(engine)}", ""]
     out.append("VAR_INPUT")
     out += [f"    {v.name} : REAL;" for v in engine.inputs]
     out += ["END_VAR", "", "VAR_OUTPUT"]
@@ -1275,14 +1288,14 @@ def _jfuzzylogic_block(engine: Engine) -> str:
             raise ExportError(f"output {o.name!r}: jFuzzyLogic keeps its last value only as NC")
         if o.defuzzifier == "weighted_sum" or o.tsukamoto:
             raise ExportError(f"output {o.name!r}: jFuzzyLogic has neither WTSUM nor Tsukamoto")
-        _weighted_check(o, "jFuzzyLogic")
+        check_weighted(o, "jFuzzyLogic")
         norm = o.aggregation if o.weighted or o.is_sugeno else engine.aggregation_of(o)
         name = "sum" if norm is None else norm.name
         if name not in accu_names:
             raise ExportError(f"output {o.name!r}: jFuzzyLogic has no ACCU {name}")
         accu[o.name] = name
     names = [v.name for v in engine.inputs]
-    out = [f"FUNCTION_BLOCK {engine.name}", "", "VAR_INPUT"]
+    out = [f"FUNCTION_BLOCK {block_name(engine)}", "", "VAR_INPUT"]
     for v in engine.inputs:
         out.append(f"    {v.name} : REAL; RANGE := ({fmt(v.minimum)} .. {fmt(v.maximum)});")
     out += ["END_VAR", "", "VAR_OUTPUT"]
@@ -1325,7 +1338,7 @@ def _fuzzylite_norm(norm) -> str:
 
 
 def _fuzzylite_block(engine: Engine) -> str:
-    out = [f"FUNCTION_BLOCK {engine.name}", "", "VAR_INPUT"]
+    out = [f"FUNCTION_BLOCK {block_name(engine)}", "", "VAR_INPUT"]
     out += [f"    {v.name}: REAL;" for v in engine.inputs]
     out += ["END_VAR", "", "VAR_OUTPUT"]
     out += [f"    {v.name}: REAL;" for v in engine.outputs]
@@ -1336,7 +1349,7 @@ def _fuzzylite_block(engine: Engine) -> str:
         out += [f"    TERM {t.name} := {_term_text(t, 'fuzzylite')};" for t in v.terms]
         out += ["END_FUZZIFY", ""]
     for v in engine.outputs:
-        _weighted_check(v, "fuzzylite")
+        check_weighted(v, "fuzzylite")
         out.append(f"DEFUZZIFY {v.name}")
         out.append(f"    RANGE := ({fmt(v.minimum)} .. {fmt(v.maximum)});")
         out += [f"    TERM {t.name} := {_term_text(t, 'fuzzylite')};" for t in v.terms]
@@ -1361,7 +1374,7 @@ def _fuzzylite_block(engine: Engine) -> str:
     out.append(f"    AND : {engine.conjunction.fcl};")
     out.append(f"    OR : {engine.disjunction.fcl};")
     out.append(f"    ACT : {engine.implication.fcl};")
-    rules = [piece for r in engine.rules for piece in _split(r, lambda c: True)]
+    rules = [piece for r in engine.rules for piece in _dialects.fuzzylite_pieces(r)]
     out += [f"    RULE {i} : {_rule_text(r, 'fuzzylite')}" for i, r in enumerate(rules, start=1)]
     out += ["END_RULEBLOCK", "", "END_FUNCTION_BLOCK", ""]
     return "\n".join(out)

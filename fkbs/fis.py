@@ -25,7 +25,7 @@ import re
 
 from . import norms as _norms
 from . import terms as _terms
-from .dialects import fuzzylite_rule, unique_terms
+from .dialects import fuzzylite_pieces, fuzzylite_rule, unique_terms
 from .engine import Engine
 from .errors import DefinitionError, ExportError, FileFormatError, FKBSError, TermParameterError
 from .fcl import fmt, fuzzylite_linear
@@ -60,7 +60,8 @@ _MF_FUZZYLITE = {
     "discretemf": ("points", None),
     "function": ("function", None),
 }
-_MF_OUT = {kind: (name, order) for name, (kind, order) in {**_MF_IN, **_MF_FUZZYLITE}.items()}
+_MF_OUT = {kind: (name, order) for name, (kind, order) in _MF_IN.items()}
+_MF_OUT_FUZZYLITE = {**_MF_OUT, **{kind: (name, None) for name, (kind, _) in _MF_FUZZYLITE.items()}}
 # fuzzylite's hedges, in the fraction of a term number
 _HEDGE_CODES = {0.01: ("seldom",), 0.05: ("somewhat",), 0.2: ("very",), 0.3: ("extremely",)}
 _HEDGE_CODES[0.4] = ("very", "very")
@@ -424,7 +425,7 @@ def _rule(line, n, inputs, outputs, path, fuzzylite=False, reach=None) -> Rule |
     return Rule(ante_node, tuple(consequents), weight)
 
 
-def _flat(rule: Rule, number: int):
+def _flat(rule: Rule, number: int, fuzzylite: bool):
     node = rule.antecedent
     if isinstance(node, And | Or):
         conn, items = (1 if isinstance(node, And) else 2), node.operands
@@ -440,40 +441,60 @@ def _flat(rule: Rule, number: int):
                 f"rule {number} mixes AND/OR or nests NOT; .fis cannot express it: {rule.text}"
             )
         hedges = item.hedges
-        if hedges == ("not",):
-            neg, hedges = not neg, ()
-        if hedges:
+        if hedges[:1] == ("not",):
+            neg, hedges = not neg, hedges[1:]
+        if hedges and not (fuzzylite and (hedges in _HEDGE_OF or hedges == ("any",))):
             raise ExportError(f"rule {number} uses hedges, which .fis cannot express: {rule.text}")
         if item.variable in out:
             raise ExportError(
                 f"rule {number} uses {item.variable!r} twice; .fis cannot express it: {rule.text}"
             )
-        out[item.variable] = (item.term, neg)
+        out[item.variable] = (item.term, neg, hedges)
     return conn, out
 
 
-def dumps_fis(engine: Engine) -> str:
-    """`.fis` text for `engine` (raises `ExportError` for what the format cannot express)."""
+def _code(index: int, hedges: tuple, neg: bool) -> str:
+    value = _ANY if hedges == ("any",) else index + _HEDGE_OF.get(hedges, 0.0)
+    return fmt(-value if neg else value)
+
+
+def dumps_fis(engine: Engine, dialect: str = "matlab") -> str:
+    """`.fis` text for `engine` (raises `ExportError` for what the format cannot express).
+
+    `dialect="fuzzylite"` writes fuzzylite's `.fis`, with its terms, hedges and hybrid systems.
+    """
+    if dialect not in ("matlab", "fuzzylite"):
+        raise ExportError(f"unknown .fis dialect {dialect!r}; valid: matlab, fuzzylite")
+    fuzzylite = dialect == "fuzzylite"
     kinds = {o.is_sugeno for o in engine.outputs}
-    if len(kinds) > 1:
+    if len(kinds) > 1 and not fuzzylite:
         raise ExportError(".fis cannot mix Mamdani and Sugeno outputs")
     sugeno = kinds == {True}
-    methods = {o.defuzzifier for o in engine.outputs}
+    mamdani = [o for o in engine.outputs if not o.is_sugeno] if len(kinds) > 1 else engine.outputs
+    methods = {o.defuzzifier for o in mamdani}
     if len(methods) > 1:
         raise ExportError(f".fis has one DefuzzMethod; outputs use {', '.join(sorted(methods))}")
-    lines = [
+    for o in engine.outputs:
+        if o.lock_previous or o.lock_range:
+            raise ExportError(f"output {o.name!r}: .fis has no lock-previous or lock-range")
+        if fuzzylite and o.aggregation is not None and o.aggregation.name != "sum":
+            raise ExportError(f"output {o.name!r}: .fis has one aggregation, for Mamdani outputs")
+    kind = "hybrid" if len(kinds) > 1 else ("sugeno" if sugeno else "mamdani")
+    rules = [p for r in engine.rules for p in (fuzzylite_pieces(r) if fuzzylite else [r])]
+    lines = ["# fuzzylite .fis, written by fkbs", ""] if fuzzylite else []
+    lines += [
         "[System]",
         f"Name='{engine.name}'",
-        f"Type='{'sugeno' if sugeno else 'mamdani'}'",
+        f"Type='{kind}'",
         "Version=2.0",
         f"NumInputs={len(engine.inputs)}",
         f"NumOutputs={len(engine.outputs)}",
-        f"NumRules={len(engine.rules)}",
+        f"NumRules={len(rules)}",
         f"AndMethod='{engine.conjunction.fis}'",
         f"OrMethod='{engine.disjunction.fis}'",
         f"ImpMethod='{engine.implication.fis}'",
         f"AggMethod='{engine.aggregation.fis}'",
-        f"DefuzzMethod='{_DEFUZZ_OUT[methods.pop()]}'",
+        f"DefuzzMethod='{_DEFUZZ_OUT[methods.pop() if methods else 'weighted_average']}'",
     ]
     for prefix, variables in (("Input", engine.inputs), ("Output", engine.outputs)):
         for i, v in enumerate(variables, start=1):
@@ -485,34 +506,40 @@ def dumps_fis(engine: Engine) -> str:
             ]
             lines.append(f"NumMFs={len(v.terms)}")
             for j, t in enumerate(v.terms, start=1):
-                lines.append(f"MF{j}='{t.name}':{_mf_text(v, t)}")
+                lines.append(f"MF{j}='{t.name}':{_mf_text(v, t, fuzzylite)}")
     lines += ["", "[Rules]"]
     in_pos = {v.name: i for i, v in enumerate(engine.inputs)}
-    for number, r in enumerate(engine.rules, start=1):
-        conn, props = _flat(r, number)
+    for number, r in enumerate(rules, start=1):
+        conn, props = _flat(r, number, fuzzylite)
         ante = ["0"] * len(engine.inputs)
-        for var, (term, neg) in props.items():
-            idx = engine.input(var).term_names().index(term) + 1
-            ante[in_pos[var]] = str(-idx if neg else idx)
+        for var, (term, neg, hedges) in props.items():
+            idx = engine.input(var).term_names().index(term) + 1 if term else 0
+            ante[in_pos[var]] = _code(idx, hedges, neg)
         cons = ["0"] * len(engine.outputs)
         for c in r.consequents:
+            if c.hedges and not (fuzzylite and c.hedges in _HEDGE_OF):
+                raise ExportError(f"rule {number} uses hedges, which .fis cannot express: {r.text}")
             k = engine.outputs.index(engine.output(c.variable))
-            cons[k] = str(engine.output(c.variable).term_names().index(c.term) + 1)
+            idx = engine.output(c.variable).term_names().index(c.term) + 1
+            cons[k] = _code(idx, c.hedges, False)
         lines.append(f"{' '.join(ante)}, {' '.join(cons)} ({fmt(r.weight)}) : {conn}")
     return "\n".join(lines) + "\n"
 
 
-def _mf_text(v, t) -> str:
+def _mf_text(v, t, fuzzylite: bool = False) -> str:
     kind, params = t.kind, list(t.params)
     if kind == "singleton":
         kind = "constant"
-    elif kind == "rectangle":
+    elif kind == "rectangle" and not fuzzylite:
         kind, params = "trapezoid", [params[0], params[0], params[1], params[1]]
-    elif kind == "points":
-        raise ExportError(
-            f"term {t.name!r} of {v.name!r} is a point list, which .fis cannot express"
-        )
-    name, order = _MF_OUT[kind]
+    elif kind == "function" and fuzzylite:
+        return f"'function',[{t.formula.text}]"
+    elif kind == "points" and fuzzylite:
+        params = [x for p in t.points() for x in p]
+    table = _MF_OUT_FUZZYLITE if fuzzylite else _MF_OUT
+    if kind not in table:
+        raise ExportError(f"term {t.name!r} of {v.name!r} ({t.kind}) has no .fis form")
+    name, order = table[kind]
     if order is not None:
         inv = [0] * len(order)
         for pos, k in enumerate(order):

@@ -33,14 +33,13 @@ from . import dialects as _dialects
 from .engine import Engine
 from .errors import DefinitionError, ExportError, FileFormatError, FKBSError, RuleSyntaxError
 from .fcl import (
-    _antecedent_text,
-    _split,
+    antecedent_text,
+    check_weighted,
     fmt,
     fuzzylite_linear,
     fuzzylite_parameters,
     fuzzylite_term,
 )
-from .fcl import _weighted_check as _check_weighted
 from .rules import PERMISSIVE, parse_rule
 from .terms import Function
 from .variables import InputVariable, OutputVariable
@@ -309,7 +308,7 @@ def dumps_fll(engine: Engine) -> str:
         "  activation: General",
     ]
     for r in engine.rules:
-        for piece in _split(r, lambda c: True):
+        for piece in _dialects.fuzzylite_pieces(r):
             out.append(f"  rule: {_rule(piece)}")
     return "\n".join(out) + "\n"
 
@@ -327,7 +326,7 @@ def _term_text(t) -> str:
 
 
 def _output_text(engine: Engine, v: OutputVariable) -> list[str]:
-    _check_weighted(v, "fuzzylite")
+    check_weighted(v, "fuzzylite")
     weighted = v.weighted or v.is_sugeno
     if weighted:
         if v.tsukamoto and v.aggregation is None:
@@ -360,7 +359,7 @@ def _output_text(engine: Engine, v: OutputVariable) -> list[str]:
 
 
 def _rule(rule) -> str:
-    ante = _antecedent_text(rule.antecedent, "fuzzylite")
-    cons = " and ".join(f"{c.variable} is {c.term}" for c in rule.consequents)
+    ante = antecedent_text(rule.antecedent, "fuzzylite")
+    cons = " and ".join(" ".join([c.variable, "is", *c.hedges, c.term]) for c in rule.consequents)
     weight = "" if rule.weight == 1.0 else f" with {fmt(rule.weight)}"
     return f"if {ante} then {cons}{weight}"
