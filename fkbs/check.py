@@ -1,4 +1,5 @@
-"""Lint a rule base: unknown and unused names, rules that never fire, conflicts, coverage gaps.
+"""Lint a rule base: unknown and unused names, rules that never fire, conflicts, coverage gaps,
+and the choices its file's dialect made (as notes).
 
 `lint(engine, load_errors)` returns `Finding`s. "Never fires" and coverage gaps are found by
 evaluating the rule base on a sample of the input space: every input's range ends and term
@@ -71,6 +72,8 @@ def _point(engine, sample, i) -> str:
 
 def lint(engine: Engine, load_errors=()) -> list[Finding]:
     findings = [Finding("error", "syntax", str(e)) for e in load_errors]
+    # what the file's dialect decided where the dialects disagree
+    findings += [Finding("info", "dialect", note) for note in engine.notes]
     rules: list[Rule] = engine.rules
     used_in = {(p.variable, p.term) for r in rules for p in propositions(r.antecedent)}
     used_out = {(c.variable, c.term) for r in rules for c in r.consequents}

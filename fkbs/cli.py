@@ -13,8 +13,12 @@ import math
 import sys
 from pathlib import Path
 
-from . import dump, load
+from . import dump, load, load_all
+from .defuzzifiers import DISCRETISATIONS
+from .dialects import DIALECTS
 from .errors import FKBSError, InputError
+from .fcl import dumps_fcl_all
+from .fis import dumps_fis
 
 
 class _Usage(Exception):
@@ -31,9 +35,11 @@ def _jsonable(obj):
     return obj
 
 
-def _load(path, resolution):
-    engine = load(path)
-    return engine if resolution is None else engine.with_resolution(resolution)
+def _load(args):
+    engine = load(args.file, dialect=args.dialect, block=args.block)
+    if args.resolution is None and args.discretisation is None:
+        return engine
+    return engine.with_resolution(args.resolution, args.discretisation)
 
 
 def _parse_sets(sets):
@@ -50,7 +56,7 @@ def _parse_sets(sets):
 
 
 def _evaluate(args, out) -> int:
-    engine = _load(args.file, args.resolution)
+    engine = _load(args)
     if args.csv:
         if args.set:
             raise _Usage("use either --set or --csv, not both")
@@ -118,21 +124,40 @@ def _check(args, out) -> int:
     from .check import lint
 
     errors: list = []
-    engine = load(args.file, errors=errors)
-    findings = lint(engine, errors)
-    for f in findings:
-        out.write(f"{f}\n")
-    bad = [f for f in findings if f.level in ("error", "warning")]
-    out.write(
-        f"{args.file}: {len(engine.rules)} rules, {len(bad)} problem(s), "
-        f"{len(findings) - len(bad)} note(s)\n"
-    )
-    return 1 if bad else 0
+    if args.block is None:
+        engines = load_all(args.file, errors=errors, dialect=args.dialect)
+    else:
+        engines = {
+            args.block: load(args.file, errors=errors, dialect=args.dialect, block=args.block)
+        }
+    status = 0
+    for name, engine in engines.items():
+        findings = lint(engine, errors)
+        for f in findings:
+            out.write(f"{f}\n")
+        bad = [f for f in findings if f.level in ("error", "warning")]
+        where = args.file if len(engines) == 1 else f"{args.file} [{name}]"
+        out.write(
+            f"{where}: {len(engine.rules)} rules, {len(bad)} problem(s), "
+            f"{len(findings) - len(bad)} note(s)\n"
+        )
+        status = 1 if bad else status
+        errors = []  # rules that did not parse are reported once, with the first block
+    return status
 
 
 def _convert(args, out) -> int:
-    engine = load(args.input)
-    dump(engine, args.output)
+    output = Path(args.output)
+    to = args.to or "iec"
+    if output.suffix.lower() == ".fcl" and args.block is None:
+        engines = load_all(args.input, dialect=args.dialect)
+        output.write_text(dumps_fcl_all(engines.values(), to), encoding="utf-8")
+    else:
+        engine = load(args.input, dialect=args.dialect, block=args.block)
+        if output.suffix.lower() == ".fis":
+            output.write_text(dumps_fis(engine, args.to or "matlab"), encoding="utf-8")
+        else:
+            dump(engine, output, dialect=to)
     out.write(f"wrote {args.output}\n")
     return 0
 
@@ -151,14 +176,22 @@ def _bench(args, out) -> int:
     return 0
 
 
+def _reading(p) -> None:
+    p.add_argument(
+        "--dialect", choices=DIALECTS, help="read FCL as this dialect (default: tell from the text)"
+    )
+    p.add_argument("--block", metavar="NAME", help="the function block of a multi-block FCL file")
+
+
 def _parser() -> argparse.ArgumentParser:
     root = Path(__file__).resolve().parent.parent / "rules"
     p = argparse.ArgumentParser(
         prog="python -m fkbs", description="RNA's fuzzy knowledge-based system"
     )
     sub = p.add_subparsers(dest="command", required=True)
-    ev = sub.add_parser("evaluate", help="evaluate a rule base (.fcl or .fis)")
+    ev = sub.add_parser("evaluate", help="evaluate a rule base (.fcl, .fis or .fll)")
     ev.add_argument("file")
+    _reading(ev)
     ev.add_argument(
         "--set", action="append", default=[], metavar="NAME=VALUE", help="an input value"
     )
@@ -170,13 +203,29 @@ def _parser() -> argparse.ArgumentParser:
         "--trace", action="store_true", help="also print memberships, rule strengths, sets"
     )
     ev.add_argument(
-        "--resolution", type=int, metavar="N", help="defuzzify on N points (MATLAB style)"
+        "--resolution",
+        type=int,
+        metavar="N",
+        help="defuzzify on N points (MATLAB's way unless --discretisation says otherwise)",
     )
-    ch = sub.add_parser("check", help="lint a rule base")
+    ev.add_argument(
+        "--discretisation",
+        choices=sorted(DISCRETISATIONS),
+        help="integrate as that engine does, on --resolution points or the file's (default: exact)",
+    )
+    ch = sub.add_parser("check", help="lint a rule base, and say what its dialect decided")
     ch.add_argument("file")
-    cv = sub.add_parser("convert", help="convert between .fcl and .fis")
+    _reading(ch)
+    cv = sub.add_parser("convert", help="convert between .fcl, .fis and .fll")
     cv.add_argument("input")
     cv.add_argument("output")
+    cv.add_argument("--dialect", choices=DIALECTS, help="the dialect of an FCL input")
+    cv.add_argument("--block", metavar="NAME", help="the function block to convert")
+    cv.add_argument(
+        "--to",
+        choices=(*DIALECTS, "matlab"),
+        help="the dialect to write (FCL: iec, jfuzzylogic, fuzzylite; .fis: matlab, fuzzylite)",
+    )
     be = sub.add_parser("bench", help="time fkbs against scikit-fuzzy and pyfuzzylite")
     be.add_argument("--baseline", default=str(root / "rna_baseline.fcl"))
     be.add_argument("--tipper", default=str(root / "tipper.fis"))

@@ -731,6 +731,9 @@ def _universe(v, info, decl_range, dialect, path, notes, output=False):
     xs = [x for t in terms for x in t.breakpoints()]
     if len(set(xs)) < 2:
         raise FileFormatError(f"variable {v!r} needs a RANGE", tok.line, path)
+    notes.append(
+        f"{v}: no RANGE; range [{fmt(min(xs))}, {fmt(max(xs))}] from its terms' breakpoints"
+    )
     return min(xs), max(xs)
 
 
@@ -755,7 +758,7 @@ def _build(block: _Block, dialect: str, path, errors, notes) -> Engine:
                 notes.append(f"{v}: not declared; its {kw} block declares it, as jFuzzyLogic does")
 
     ruleblock_accu = {}  # output -> (norm, token) from the rule blocks that conclude it
-    settings = _operators(block, dialect, path)
+    settings = _operators(block, dialect, path, notes)
     in_terms = {
         v: [n.value for n, _ in blocks_in[v].terms] if v in blocks_in else [] for v in decl_in
     }
@@ -784,6 +787,14 @@ def _build(block: _Block, dialect: str, path, errors, notes) -> Engine:
                 rule = _dialects.fuzzylite_rule(rule)
             rules.append(rule)
             if dialect == "jfuzzylogic":
+                if (
+                    rule.antecedent
+                    != parse_tokens(toks, in_terms, out_terms, PERMISSIVE).antecedent
+                ):
+                    notes.append(
+                        f"line {_label.line}: RULE {_label.value}: AND and OR taken left to right, "
+                        "as jFuzzyLogic does"
+                    )
                 norm = _jfuzzylogic_accu(accu, path)
                 for c in rule.consequents:
                     seen = ruleblock_accu.setdefault(c.variable, (norm, accu))
@@ -877,6 +888,18 @@ def _output(v, info, decl, dialect, path, notes, ruleblock_accu, n_inputs) -> Ou
     tsukamoto = bool(info and info.tsukamoto)
     if dialect == "fuzzylite" and method in ("weighted_average", "weighted_sum") and terms:
         tsukamoto = all(t.monotonic for t in terms)
+        if tsukamoto:
+            notes.append(f"{v}: weighted over monotonic terms, so Tsukamoto, as fuzzylite")
+    weighted = method in ("weighted_average", "weighted_sum")
+    if weighted and aggregation not in (None, "sum"):
+        notes.append(
+            f"{v}: each singleton's activations accumulate ({aggregation}) before they are "
+            "weighed, as " + ("jFuzzyLogic" if dialect == "jfuzzylogic" else "fuzzylite") + " does"
+        )
+    if dialect == "jfuzzylogic":
+        for t in terms:
+            if t.kind == "dsigmoid_positive":
+                notes.append(f"{v}.{t.name}: DSIGM is max(s1 - s2, 0), as jFuzzyLogic has it")
     resolution = None
     if info and info.resolution:
         resolution = int(info.resolution[0])
@@ -898,11 +921,11 @@ def _output(v, info, decl, dialect, path, notes, ruleblock_accu, n_inputs) -> Ou
         raise FileFormatError(str(exc), tok.line, path) from None
 
 
-def _operators(block, dialect, path) -> dict:
+def _operators(block, dialect, path, notes) -> dict:
     settings: dict = {}
     for ops, _ in block.ruleblocks:
         if dialect == "jfuzzylogic":
-            this = _jfuzzylogic_operators(ops, path)
+            this = _jfuzzylogic_operators(ops, path, notes)
         else:
             this = _iec_operators(ops, dialect, path)
         for key, val in this.items():
@@ -962,7 +985,7 @@ def _iec_operators(ops, dialect, path) -> dict:
     }
 
 
-def _jfuzzylogic_operators(ops, path) -> dict:
+def _jfuzzylogic_operators(ops, path, notes) -> dict:
     pair = None
     for word in ("AND", "OR"):  # jFuzzyLogic: each sets both; OR is read after AND here
         if word not in ops:
@@ -977,6 +1000,8 @@ def _jfuzzylogic_operators(ops, path) -> dict:
                 f"unknown {word} {tok.value!r}; valid: {', '.join(valid)}", tok.line, path
             )
         pair = _dialects.JFUZZYLOGIC_AND[name]
+    if pair and len([w for w in ("AND", "OR") if w in ops]) == 1 and pair[0] != "min":
+        notes.append(f"AND {pair[0]} with OR {pair[1]}, the pair jFuzzyLogic sets together")
     implication = None
     if "ACT" in ops:
         tok = ops["ACT"][0]
@@ -997,7 +1022,7 @@ def _read(text: str, path, dialect):
     if dialect is None:
         dialect, why = _dialects.detect_fcl(text)
         if why:
-            notes.append(f"dialect {dialect}, told by: {', '.join(why)}")
+            notes.append(f"read as {dialect}, told by: {', '.join(why)}")
     return _Reader(text, path, dialect, notes).blocks(), dialect, notes
 
 
@@ -1018,8 +1043,8 @@ def loads_fcl(
     if block is None:
         if len(blocks) > 1:
             raise FileFormatError(
-                f"the file has {len(blocks)} function blocks ({', '.join(names)}): name one, or "
-                "load them all",
+                f"the file has {len(blocks)} function blocks ({', '.join(names)}): name one "
+                "(block=, or --block), or load them all",
                 blocks[1].token.line,
                 path,
             )

@@ -139,7 +139,7 @@ def loads_fis(text: str, *, path: str | None = None, errors: list | None = None)
     """Build an engine from `.fis` text. With `errors`, bad rules are collected and skipped."""
     text = text.lstrip("\ufeff")
     fuzzylite = _is_fuzzylite(text)
-    notes: list[str] = ["dialect fuzzylite (its .fis)"] if fuzzylite else []
+    notes: list[str] = ["read as fuzzylite's .fis"] if fuzzylite else []
     sections: list[tuple[str, int, dict, list]] = []
     for n, raw in enumerate(text.splitlines(), start=1):
         line = raw.strip()
