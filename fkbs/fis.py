@@ -161,7 +161,7 @@ def loads_fis(text: str, *, path: str | None = None, errors: list | None = None)
             raise FileFormatError(f"expected key=value, got {line!r}", n, path)
         if re.fullmatch(r"MF\d+", m.group(1)):
             # MATLAB reads the MF lines in their order, whatever number they carry
-            keys.setdefault("MF", []).append((m.group(2).strip(), n))
+            rows.append((m.group(2).strip(), n))
         else:
             keys[m.group(1)] = (m.group(2).strip(), n)
 
@@ -247,7 +247,7 @@ def loads_fis(text: str, *, path: str | None = None, errors: list | None = None)
                 raise FileFormatError(
                     f"missing [{prefix}{i}] section ({count_key}={count})", count_line, path
                 )
-            _, line, keys, _ = sec
+            _, line, keys, mf_lines = sec
             raw_name = _unquote(get(keys, "Name", line)[0])
             vname = _identifier(raw_name)
             if vname != raw_name:
@@ -260,7 +260,7 @@ def loads_fis(text: str, *, path: str | None = None, errors: list | None = None)
                 )
             nmf_raw, nmf_line = get(keys, "NumMFs", line)
             count = _count(nmf_raw, "NumMFs", nmf_line, path)
-            lines = keys.get("MF", [])
+            lines = mf_lines
             if len(lines) < count:
                 raise FileFormatError(f"missing MF{len(lines) + 1}=", nmf_line, path)
             if len(lines) > count:
@@ -419,7 +419,10 @@ def _rule(line, n, inputs, outputs, path, fuzzylite=False, reach=None) -> Rule |
         consequents.append(Consequent(v.name, v.terms[k].name, hedges))
     if not consequents:
         raise FileFormatError("rule concludes nothing", n, path)
-    weight = float(m.group(3))
+    try:
+        weight = float(m.group(3))
+    except ValueError:
+        raise FileFormatError(f"bad weight in rule {line!r}", n, path) from None
     if not 0.0 <= weight <= 1.0:
         raise FileFormatError(f"rule weight {fmt(weight)} is outside [0, 1]", n, path)
     return Rule(ante_node, tuple(consequents), weight)

@@ -183,6 +183,8 @@ def propositions(node):
 
 
 def _suggest(word: str, names: Sequence[str]) -> list[str]:
+    if not names:
+        return []
     close = difflib.get_close_matches(word, names, n=len(names), cutoff=0.6)
     return close + [n for n in names if n not in close]
 

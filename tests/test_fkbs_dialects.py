@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import fkbs
 from fkbs import ExportError, FileFormatError, RuleSyntaxError
@@ -300,3 +302,25 @@ def test_fll_errors_name_the_line_and_column():
     with pytest.raises(RuleSyntaxError) as err:
         fkbs.loads_fll(bad)
     assert (err.value.line, err.value.column) == _where(bad, "hihg")
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    st.sampled_from([TIPS, DIMMER_FLL, DIMMER_FCL, COMFORT]),
+    st.integers(0, 4000),
+    st.integers(0, 30),
+    st.text(alphabet="()*/;:=.,-+ \nabXY01|#%^~!'[]", max_size=6),
+)
+def test_a_damaged_file_in_any_dialect_is_a_rule_base_or_a_rule_base_error(path, at, cut, junk):
+    text = path.read_text()
+    at = at % len(text)
+    damaged = text[:at] + junk + text[at + cut :]
+    try:
+        if path.suffix == ".fcl":
+            fkbs.loads_fcl_all(damaged)
+        elif path.suffix == ".fll":
+            fkbs.loads_fll(damaged)
+        else:
+            fkbs.loads_fis(damaged)
+    except fkbs.FKBSError as error:
+        assert str(error)
