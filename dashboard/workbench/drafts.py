@@ -20,7 +20,8 @@ from fkbs.hedges import HEDGES
 from fkbs.rules import KEYWORDS, propositions
 from robot.cognition import knowledge
 
-IMPORT_FORMATS = {".fcl": fkbs.loads_fcl, ".fis": fkbs.loads_fis}
+# An FCL file may be IEC's, jFuzzyLogic's or fuzzylite's: fkbs tells which from the text.
+IMPORT_FORMATS = {".fcl": fkbs.loads_fcl, ".fis": fkbs.loads_fis, ".fll": fkbs.loads_fll}
 MAX_IMPORT_BYTES = 1_000_000
 
 
@@ -365,10 +366,10 @@ def save_as_version(draft: Draft, by, note: str, activate: bool = False):
 
 @transaction.atomic
 def import_rule_base(filename: str, content: bytes, by) -> Draft:
-    """A new draft from an uploaded ``.fcl`` or ``.fis`` file, whole or not at all."""
+    """A new draft from an uploaded ``.fcl``, ``.fis`` or ``.fll`` file, whole or not at all."""
     suffix = PurePath(filename).suffix.lower()
     if suffix not in IMPORT_FORMATS:
-        raise DraftError("choose an .fcl or a .fis file")
+        raise DraftError("choose an .fcl, a .fis or an .fll file")
     if len(content) > MAX_IMPORT_BYTES:
         raise DraftError("the file is larger than 1 MB")
     try:

@@ -14,7 +14,7 @@ class SaveVersionForm(forms.Form):
 
 
 class ImportForm(forms.Form):
-    file = forms.FileField(label="An .fcl or .fis file")
+    file = forms.FileField(label="An .fcl, .fis or .fll file")
 
 
 class WeightsForm(forms.Form):
