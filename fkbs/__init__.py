@@ -4,7 +4,7 @@ Build an engine from a file or in code, then evaluate it as often as you like::
 
     import fkbs
 
-    engine = fkbs.load("rules/rna_baseline.fcl")          # .fcl or .fis
+    engine = fkbs.load("rules/rna_baseline.fcl")          # .fcl, .fis or .fll
     result = engine.evaluate({"emotion": -0.7, "sound": 40, "head": 25}, trace=True)
     result.outputs        # {"nurse_call": 0.81..., "record": ..., "expression": ...}
     result.defaulted      # outputs no rule concluded on (they hold their variable's default)
@@ -23,15 +23,18 @@ In code::
     engine = Engine([emotion, ...], [nurse_call, ...], ["IF emotion IS negative THEN nurse_call IS
     yes"])
 
-Files: `load(path)`, `loads_fcl(text)` / `dumps_fcl(engine)`, `loads_fis(text)` /
-`dumps_fis(engine)`, `dump(engine, path)`. Lint: `fkbs.check.lint(engine)`. CLI: `python -m fkbs
-evaluate|check|convert|bench`.
+Files: `load(path, dialect=..., block=...)`, `load_all(path)` (every FCL function block),
+`loads_fcl(text)` / `dumps_fcl(engine, dialect)` (IEC 61131-7, jFuzzyLogic or fuzzylite FCL; see
+`fkbs.dialects`), `loads_fll(text)` / `dumps_fll(engine)`, `loads_fis(text)` /
+`dumps_fis(engine, dialect)` (MATLAB's or fuzzylite's), `dump(engine, path)`. Lint:
+`fkbs.check.lint(engine)`. CLI: `python -m fkbs evaluate|check|convert|bench`.
 
 Semantics in brief: Mamdani or Takagi-Sugeno; inputs are clipped to their range; NaN, missing or
 unknown inputs raise `InputError`; an output no rule concludes on takes its `default` and is listed
 in `defaulted` (never an exception). Centroid, bisector and the maxima defuzzifiers are exact for
-piecewise-linear output terms with min/product implication and max/sum aggregation; otherwise (or
-with `resolution=N`) they are computed on N evenly spaced points as MATLAB does (default 10001).
+piecewise-linear output terms with min/product implication and max/sum aggregation; otherwise on a
+fine grid; `resolution=N` and `discretisation="matlab" | "fuzzylite" | "fuzzylite6" |
+"jfuzzylogic"` reproduce those engines' integration instead.
 Errors are `FKBSError` subclasses: `RuleSyntaxError` (line, column, valid names),
 `TermParameterError`, `FileFormatError` (line), `DefinitionError`, `InputError`, `ExportError`. See
 fkbs/README.md.
@@ -56,18 +59,27 @@ from .fis import dumps_fis, loads_fis
 from .fll import dumps_fll, loads_fll
 from .rules import Rule, parse_rule
 from .terms import (
+    Arc,
     Bell,
+    Binary,
+    Concave,
     Constant,
+    Cosine,
     DSigmoid,
+    DSigmoidPositive,
+    Function,
     Gauss2,
     Gaussian,
     Linear,
     PiecewiseLinear,
     PiShape,
     PSigmoid,
+    Ramp,
     Rectangle,
+    SemiEllipse,
     Sigmoid,
     Singleton,
+    Spike,
     SShape,
     Term,
     Trapezoid,
@@ -141,15 +153,21 @@ def dump(engine: Engine, path: str | Path, *, dialect: str = "iec") -> None:
 
 
 __all__ = [
+    "Arc",
     "BatchResult",
     "Bell",
+    "Binary",
+    "Concave",
     "Constant",
+    "Cosine",
     "DSigmoid",
+    "DSigmoidPositive",
     "DefinitionError",
     "Engine",
     "ExportError",
     "FKBSError",
     "FileFormatError",
+    "Function",
     "Gauss2",
     "Gaussian",
     "InputError",
@@ -159,13 +177,16 @@ __all__ = [
     "PSigmoid",
     "PiShape",
     "PiecewiseLinear",
+    "Ramp",
     "Rectangle",
     "Result",
     "Rule",
     "RuleSyntaxError",
     "SShape",
+    "SemiEllipse",
     "Sigmoid",
     "Singleton",
+    "Spike",
     "Term",
     "TermParameterError",
     "Trapezoid",
