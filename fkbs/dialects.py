@@ -36,6 +36,8 @@ import copy
 import math
 import re
 
+from .errors import FileFormatError
+
 DIALECTS = ("iec", "jfuzzylogic", "fuzzylite")
 
 # fuzzylite class -> (fkbs kind, index of each fkbs parameter in fuzzylite's parameter list)
@@ -235,10 +237,9 @@ def fuzzylite_pieces(rule) -> list:
     return [type(rule)(rule.antecedent, tuple(cs), rule.weight) for cs in pieces]
 
 
-def check(dialect: str | None) -> str | None:
+def known(dialect: str | None) -> str | None:
+    """`dialect`, if it is one fkbs knows (None: tell it from the text)."""
     if dialect is not None and dialect not in DIALECTS:
-        from .errors import FileFormatError
-
         raise FileFormatError(f"unknown dialect {dialect!r}; valid: {', '.join(DIALECTS)}")
     return dialect
 

@@ -326,7 +326,10 @@ class Engine:
         def chained(p, scalar):
             earlier = concluded.get((p.variable, p.term), [])
             norm = chained_norms[p.variable]
-            if not earlier:
+            hedges = p.hedges
+            if p.term is None:  # `power IS any`
+                code, hedges = ("1.0" if scalar else "(_zero + 1.0)"), hedges[:-1]
+            elif not earlier:
                 code = "0.0" if scalar else "_zero"
             elif scalar:
                 code = _fold_scalar(norm, [level(q, h, True) for q, h in earlier])
@@ -335,12 +338,12 @@ class Engine:
                 for q, h in earlier[1:]:
                     code = f"{acc_names[p.variable]}({code}, {level(q, h, False)})"
             if scalar:
-                for h in reversed(p.hedges):
+                for h in reversed(hedges):
                     code = _HEDGE_CODE[h].format(code)
                 return code
-            if p.hedges:
+            if hedges:
                 key = f"_hedgesc{len(vns)}"
-                vns[key] = p.hedges
+                vns[key] = hedges
                 return f"_hedge({key}, {code})"
             return code
 

@@ -35,7 +35,18 @@ from .errors import (
     RuleSyntaxError,
     TermParameterError,
 )
-from .rules import PERMISSIVE, And, Not, Or, Proposition, Syntax, Token, parse_tokens, tokenize
+from .rules import (
+    PERMISSIVE,
+    And,
+    Not,
+    Or,
+    Proposition,
+    Syntax,
+    Token,
+    parse_tokens,
+    propositions,
+    tokenize,
+)
 from .variables import InputVariable, OutputVariable
 
 FUNCTIONS = {
@@ -297,8 +308,8 @@ class _Reader:
         t = self.tok
         if t.kind == "num" or (t.kind == "name" and t.value.upper() in ("NAN", "INF")):
             return True
-        after = self.toks[self.i + 1]
-        return t.kind == "punct" and t.value in "+-" and after.value.upper() == "INF"
+        # a sign before inf; the last token is always "end", so a punct has one after it
+        return t.kind == "punct" and t.value in "+-" and self.toks[self.i + 1].lower == "inf"
 
     def range_(self):
         self.expect("(")
@@ -401,10 +412,10 @@ class _Reader:
                 info.accu = (self.name("an accumulation method"), t)
             elif word == "LOCK":
                 self.expect(":")
-                self.lock(info, t)
+                self.lock(info)
             elif word == "ENABLED":
                 self.expect(":")
-                self.enabled(t)
+                self.enabled()
             elif word == "RESOLUTION" and out:
                 self.expect(":=")
                 info.resolution = (self.number(), t)
@@ -431,11 +442,9 @@ class _Reader:
                 valid = "COG, COA, MM, LM, RM, COGS, COGSS"
             self.fail(f"unknown METHOD {m.value!r}; valid: {valid}", m)
         info.method = (table[m.value.lower()], m)
-        if self.at("TSUKAMOTO"):
+        if self.dialect == "iec" and self.at("TSUKAMOTO"):  # fkbs's own word
             self.i += 1
             info.tsukamoto = True
-        elif self.tok.kind == "num" and self.dialect == "fuzzylite":
-            info.resolution = (self.number(), m)
 
     def default(self, info: _Variable):
         if self.at("NC"):
@@ -455,7 +464,7 @@ class _Reader:
             self.i += 1
             info.no_change = True
 
-    def lock(self, info: _Variable, t: Token):
+    def lock(self, info: _Variable):
         while True:
             word = self.name("PREVIOUS or RANGE")
             if word.value.upper() == "PREVIOUS" and info.output:
@@ -468,7 +477,7 @@ class _Reader:
                 return
             self.i += 1
 
-    def enabled(self, t: Token):
+    def enabled(self):
         word = self.name("TRUE or FALSE")
         if word.value.upper() == "FALSE":
             self.fail("ENABLED : FALSE is not supported: remove what is disabled", word)
@@ -619,7 +628,7 @@ class _Reader:
             elif word == "ENABLED":
                 self.i += 1
                 self.expect(":")
-                self.enabled(t)
+                self.enabled()
                 self.expect(";")
             elif word == "RULE":
                 self.i += 1
@@ -773,7 +782,7 @@ def _build(block: _Block, dialect: str, path, errors, notes) -> Engine:
     rules = []
     for ops, body in block.ruleblocks:
         accu = ops.get("ACCU")
-        for _label, toks in body:
+        for label, toks in body:
             try:
                 rule = parse_tokens(toks, in_terms, out_terms, syntax)
             except RuleSyntaxError as exc:
@@ -792,7 +801,7 @@ def _build(block: _Block, dialect: str, path, errors, notes) -> Engine:
                     != parse_tokens(toks, in_terms, out_terms, PERMISSIVE).antecedent
                 ):
                     notes.append(
-                        f"line {_label.line}: RULE {_label.value}: AND and OR taken left to right, "
+                        f"line {label.line}: RULE {label.value}: AND and OR taken left to right, "
                         "as jFuzzyLogic does"
                     )
                 norm = _jfuzzylogic_accu(accu, path)
@@ -1017,7 +1026,7 @@ def _jfuzzylogic_operators(ops, path, notes) -> dict:
 
 def _read(text: str, path, dialect):
     text = text.lstrip("\ufeff")
-    dialect = _dialects.check(dialect)
+    dialect = _dialects.known(dialect)
     notes: list[str] = []
     if dialect is None:
         dialect, why = _dialects.detect_fcl(text)
@@ -1210,13 +1219,7 @@ def _split(rule, keep) -> list:
 
 def _chained(engine) -> bool:
     outs = {o.name for o in engine.outputs}
-    return any(any(p.variable in outs for p in _propositions(r.antecedent)) for r in engine.rules)
-
-
-def _propositions(node):
-    from .rules import propositions
-
-    return propositions(node)
+    return any(any(p.variable in outs for p in propositions(r.antecedent)) for r in engine.rules)
 
 
 def check_weighted(o, dialect: str):
