@@ -5,6 +5,7 @@ engine and give the robot the outputs it decides with), so a draft is always one
 be saved; every kept edit is written to the audit log with its before and after.
 """
 
+import math
 import re
 from pathlib import PurePath
 
@@ -364,6 +365,22 @@ def save_as_version(draft: Draft, by, note: str, activate: bool = False):
     return version
 
 
+def _unkept(engine) -> str:
+    """What a spec would lose of an imported engine, and so change its numbers: a spec keeps the
+    engine's operators and finite term parameters, not an output's own accumulation or locks."""
+    for o in engine.outputs:
+        agg = o.aggregation
+        weighted = o.is_sugeno or o.defuzzifier in ("weighted_average", "weighted_sum")
+        if agg is not None and agg.name != ("sum" if weighted else engine.aggregation.name):
+            return f"the own aggregation of output {o.name!r}"
+        if o.tsukamoto or o.lock_previous or o.lock_range:
+            return f"Tsukamoto or the locks of output {o.name!r}"
+    for v in engine.inputs + engine.outputs:
+        if any(not math.isfinite(p) for t in v.terms for p in t.params):
+            return f"an infinite parameter of {v.name!r}"
+    return ""
+
+
 @transaction.atomic
 def import_rule_base(filename: str, content: bytes, by) -> Draft:
     """A new draft from an uploaded ``.fcl``, ``.fis`` or ``.fll`` file, whole or not at all."""
@@ -380,6 +397,9 @@ def import_rule_base(filename: str, content: bytes, by) -> Draft:
         engine = IMPORT_FORMATS[suffix](text, path=PurePath(filename).name)
     except fkbs.FKBSError as error:
         raise DraftError(f"nothing was imported: {error}") from None
+    unkept = _unkept(engine)
+    if unkept:
+        raise DraftError(f"nothing was imported: a draft cannot keep {unkept}")
     spec = specs.spec_from_engine(engine, [(int(n), r) for n, r in specs.DISABLED.findall(text)])
     try:
         checked_fcl(spec)
