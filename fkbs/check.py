@@ -1,4 +1,5 @@
-"""Lint a rule base: unknown and unused names, rules that never fire, conflicts, coverage gaps.
+"""Lint a rule base: unknown and unused names, rules that never fire, conflicts, coverage gaps,
+and the choices its file's dialect made (as notes).
 
 `lint(engine, load_errors)` returns `Finding`s. "Never fires" and coverage gaps are found by
 evaluating the rule base on a sample of the input space: every input's range ends and term
@@ -43,6 +44,8 @@ def _axis(v, n_even=21) -> np.ndarray:
 def sample_space(
     engine: Engine, max_points: int = MAX_POINTS, seed: int = 0
 ) -> dict[str, np.ndarray]:
+    if not engine.inputs:
+        return {}
     axes = [_axis(v) for v in engine.inputs]
     total = math.prod(len(a) for a in axes)
     if total <= max_points:
@@ -69,6 +72,8 @@ def _point(engine, sample, i) -> str:
 
 def lint(engine: Engine, load_errors=()) -> list[Finding]:
     findings = [Finding("error", "syntax", str(e)) for e in load_errors]
+    # what the file's dialect decided where the dialects disagree
+    findings += [Finding("info", "dialect", note) for note in engine.notes]
     rules: list[Rule] = engine.rules
     used_in = {(p.variable, p.term) for r in rules for p in propositions(r.antecedent)}
     used_out = {(c.variable, c.term) for r in rules for c in r.consequents}
@@ -128,9 +133,9 @@ def lint(engine: Engine, load_errors=()) -> list[Finding]:
         findings.append(Finding("warning", "no-rules", "the rule base has no rules"))
         return findings
     sample = sample_space(engine)
-    n = len(next(iter(sample.values())))
+    n = len(next(iter(sample.values()))) if sample else 1
     xs = [np.clip(sample[name], lo, hi) for name, lo, hi in engine._in_specs]
-    strengths, _ = engine._vcore(*xs)
+    strengths, _ = engine._vcore(n, *xs)
     S = np.stack([np.broadcast_to(s, (n,)) for s in strengths], axis=1)
     for i, r in enumerate(rules):
         if r.weight == 0:
