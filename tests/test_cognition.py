@@ -64,7 +64,8 @@ def test_a_silent_patient_looking_down_is_called_for_when_it_persists(visit):
     assert decisions[0].proposals["fkbs"]["call"] == pytest.approx(0.5, abs=0.02)
     raised = calls(decisions)
     assert len(raised) == 1
-    assert 5 < (raised[0].ts - decisions[0].ts).total_seconds() < 25
+    # Honoured once it persists: not at once, and within ten seconds.
+    assert 2 < (raised[0].ts - decisions[0].ts).total_seconds() <= 10
 
 
 def test_looking_down_briefly_calls_nobody(visit):

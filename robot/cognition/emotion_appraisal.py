@@ -1,11 +1,12 @@
 """Emotion appraisal: the robot's own, time-integrated reading of the situation.
 
 For each behaviour the appraisal follows the knowledge base's evidence for it (how strongly
-the rules that call the nurses, record or smile fired) with a first-order lag of time
-constant tau: one frame moves it little, a state that persists for tau moves it most of the
-way, and when the evidence stops it decays. So a silent patient looking down for a while is
-honoured even when other rules cancel the momentary fuzzy output. Time is the observations'
-own; a gap without observations only decays, so one frame after a pause is still one frame.
+the rules that call the nurses, record or smile fired, times ``ea.gain``, at most 1) with a
+first-order lag of time constant tau: one frame moves it little, a state that persists for tau
+moves it most of the way, and when the evidence stops it decays. So a silent patient looking
+down for a while is honoured even when other rules cancel the momentary fuzzy output. Time is
+the observations' own; a gap without observations only decays, so one frame after a pause is
+still one frame.
 """
 
 import math
@@ -40,9 +41,8 @@ class EmotionAppraisal:
         gap = elapsed - step
         for behaviour in BEHAVIOURS:
             tau = facts[f"ea.tau.{behaviour}"]
-            self.levels[behaviour] = _follow(
-                self.levels[behaviour], evidence[behaviour], step, gap, tau
-            )
+            target = min(1.0, facts["ea.gain"] * evidence[behaviour])
+            self.levels[behaviour] = _follow(self.levels[behaviour], target, step, gap, tau)
         if valence is not None:
             self.valence = _follow(self.valence, valence, step, gap, facts["ea.tau.valence"])
         self.ts = ts

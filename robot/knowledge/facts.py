@@ -8,7 +8,10 @@ from robot.models import KnowledgeFact
 
 DEFAULT_FACTS: dict[str, float] = {
     # Behaviour selection: start above `on` held `hold_on` s, stop below `off` held `hold_off` s.
-    "call.on": 0.45,
+    # Calling starts at 0.40: the research's head-down rules and its "no call" for a neutral face
+    # meet at exactly 0.5, so a silent patient looking down gives C of about 0.5 at most, and a
+    # threshold of 0.45 let ordinary noise decide whether the nurses heard of it.
+    "call.on": 0.40,
     "call.off": 0.30,
     "call.hold_on": 2.0,
     "call.hold_off": 5.0,
@@ -20,8 +23,16 @@ DEFAULT_FACTS: dict[str, float] = {
     "smile.off": 0.35,
     "smile.hold_on": 2.0,
     "smile.hold_off": 3.0,
-    # Emotion appraisal: how fast the robot's appraisal follows the evidence.
-    "ea.tau.call": 8.0,
+    # Persistence is integrated: time back across the threshold drains a gate's charge this many
+    # times as fast as time over it fills it, so a state must be there about three quarters of
+    # the time to count; a gap without frames counts for at most max_step seconds.
+    "gate.drain": 3.0,
+    "gate.max_step": 1.0,
+    # Emotion appraisal: how fast the robot's appraisal follows the evidence, and how strong the
+    # evidence must be, held, to count fully (1 / gain: two thirds): a silent patient looking down
+    # 20 degrees meets the head-down rules at 0.75 and is still honoured in full.
+    "ea.gain": 1.5,
+    "ea.tau.call": 4.0,
     "ea.tau.record": 4.0,
     "ea.tau.smile": 4.0,
     "ea.tau.valence": 6.0,
