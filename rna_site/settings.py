@@ -229,6 +229,27 @@ ROBOT_MAX_FRAME_BYTES = env_int("RNA_MAX_FRAME_BYTES", 512 * 1024, minimum=1024)
 ROBOT_MAX_MESSAGE_BYTES = env_int("RNA_MAX_MESSAGE_BYTES", 256 * 1024, minimum=1024)
 ROBOT_HELLO_TIMEOUT_S = env_int("RNA_HELLO_TIMEOUT_S", 10, minimum=1)
 ROBOT_SESSION_RESUME_S = env_int("RNA_SESSION_RESUME_S", 300, minimum=0)
+# Decoding a frame costs with its pixels, not its bytes: a small JPEG can be 6000 × 6000.
+ROBOT_MAX_FRAME_PIXELS = env_int("RNA_MAX_FRAME_PIXELS", 4_000_000, minimum=16 * 16)
+# Each robot's socket, averaged with a burst allowance: five frames a second at the frame
+# limit fit, a flood does not.
+ROBOT_MAX_OBSERVATIONS_PER_S = env_int("RNA_MAX_OBSERVATIONS_PER_S", 15, minimum=1)
+ROBOT_MAX_BYTES_PER_S = env_int("RNA_MAX_BYTES_PER_S", 4 * 1024 * 1024, minimum=64 * 1024)
+ROBOT_RATE_BURST_S = env_int("RNA_RATE_BURST_S", 2, minimum=1)
+# The ASGI server's own limit on a WebSocket message: above RNA's, so that an oversized message
+# gets RNA's error and the socket stays; the server drops the socket past this one (1009).
+ROBOT_SOCKET_MAX_BYTES = env_int("RNA_SOCKET_MAX_BYTES", 8 * 1024 * 1024, minimum=1024)
+if max(ROBOT_MAX_FRAME_BYTES, ROBOT_MAX_MESSAGE_BYTES) >= ROBOT_SOCKET_MAX_BYTES:
+    raise ImproperlyConfigured(
+        "RNA_SOCKET_MAX_BYTES must be above RNA_MAX_FRAME_BYTES and RNA_MAX_MESSAGE_BYTES"
+    )
+if ROBOT_MAX_BYTES_PER_S * ROBOT_RATE_BURST_S < ROBOT_MAX_FRAME_BYTES + ROBOT_MAX_MESSAGE_BYTES:
+    raise ImproperlyConfigured(
+        "RNA_MAX_BYTES_PER_S × RNA_RATE_BURST_S must hold a largest frame and its message"
+    )
+# A robot's clock is used within this far of the server's; beyond, the server's is.
+ROBOT_CLOCK_AHEAD_S = env_int("RNA_CLOCK_AHEAD_S", 2, minimum=0)
+ROBOT_CLOCK_BEHIND_S = env_int("RNA_CLOCK_BEHIND_S", 30, minimum=0)
 # An alert nobody acknowledges within this many seconds escalates to the ward's charge nurse
 # (every ward when it has none).
 ALERT_ESCALATE_AFTER_S = env_int("RNA_ALERT_ESCALATE_AFTER_S", 120, minimum=10)

@@ -97,6 +97,20 @@ def send_robot_command(robot_id: int, command_key: str) -> None:
     )
 
 
+def notify_robot(robot_id: int, code: str, message: str, observation_id: int) -> None:
+    """Tell the robot what became of one of its observations (a ``notice``, PROTOCOL.md):
+    e.g. ``notify_robot(7, "shed", "shed under load: ...", 1234)``."""
+    async_to_sync(get_channel_layer().group_send)(
+        robot_group(robot_id),
+        {"type": "robot.notice", "code": code, "message": message, "observation": observation_id},
+    )
+
+
+def revoke_robot(robot_id: int) -> None:
+    """The robot's token changed: its open sockets signed in with the old one close."""
+    async_to_sync(get_channel_layer().group_send)(robot_group(robot_id), {"type": "robot.revoked"})
+
+
 async def announce_presence(ward_id: int, robot_id: int, name: str, online: bool) -> None:
     kind = "robot.online" if online else "robot.offline"
     await notify_ward_async(ward_id, kind, {"robot": robot_id, "name": name})

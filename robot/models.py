@@ -6,10 +6,11 @@ import secrets
 
 from django.conf import settings
 from django.core.exceptions import ValidationError
-from django.db import models
+from django.db import models, transaction
 from django.urls import reverse
 from django.utils import timezone
 
+from robot import events
 from robot.cognition.cognitive_appraisal import Weights, WeightsError
 
 TOKEN_PREFIX = "rna_"
@@ -69,13 +70,21 @@ class Robot(models.Model):
         self.token_hint = raw_token[: len(TOKEN_PREFIX) + 4]
         self.token_issued_at = timezone.now()
         self.save(update_fields=["token_hash", "token_hint", "token_issued_at"])
+        self._close_old_sockets()
         return raw_token
 
     def revoke_token(self) -> None:
+        """The robot can no longer sign in, and its open sockets close within a second."""
         self.token_hash = None
         self.token_hint = ""
         self.token_issued_at = None
         self.save(update_fields=["token_hash", "token_hint", "token_issued_at"])
+        self._close_old_sockets()
+
+    def _close_old_sockets(self) -> None:
+        robot_id = self.pk
+        # Robust: with the channel layer down the socket still closes at its next message.
+        transaction.on_commit(lambda: events.revoke_robot(robot_id), robust=True)
 
     @classmethod
     def authenticate(cls, raw_token: str) -> "Robot | None":
@@ -217,7 +226,7 @@ class RobotCommand(models.Model):
 
 
 class Observation(models.Model):
-    """What the robot sensed at one moment (``ts`` is the robot's own clock)."""
+    """What the robot sensed at one moment (``ts``: see robot/link/clock.py)."""
 
     class Status(models.TextChoices):
         PENDING = "pending", "waiting for cognition"
@@ -232,7 +241,18 @@ class Observation(models.Model):
         RobotSession, on_delete=models.SET_NULL, null=True, blank=True, related_name="observations"
     )
     seq = models.PositiveBigIntegerField(help_text="The robot's message sequence number.")
-    ts = models.DateTimeField(help_text="When the robot sensed it, by the robot's clock.")
+    message_id = models.CharField(
+        max_length=64, blank=True, help_text="The id of the robot's observation message."
+    )
+    ts = models.DateTimeField(
+        help_text="When the robot sensed it: the robot's clock within the tolerance, else the "
+        "server's; never earlier than the visit's observations before it."
+    )
+    robot_ts = models.DateTimeField(
+        null=True, blank=True, help_text="When the robot sensed it, by the robot's own clock."
+    )
+    # When ts is not robot_ts: {"robot_ts", "skew_s", "rebased": "ahead"|"behind"|"order"}.
+    clock = models.JSONField(default=dict, blank=True)
     received_at = models.DateTimeField(auto_now_add=True)
     sound_db = models.FloatField(null=True, blank=True)
     head_pitch = models.FloatField(null=True, blank=True, help_text="Degrees, downwards positive.")

@@ -16,9 +16,11 @@ take turns). What is decided, a nurse call among it, is no longer waiting, so it
 
 import logging
 from contextlib import contextmanager
+from functools import partial
 
 from django.db import connection, transaction
 
+from robot import events
 from robot.cognition.pipeline import decide
 from robot.models import Decision, Observation, Visit
 
@@ -48,6 +50,9 @@ def shed_backlog(robot_id: int, keep: int | None = None) -> int:
     Observation.objects.filter(
         pk__in=[pk for pk, _, _ in shed], status=Observation.Status.PENDING
     ).update(status=Observation.Status.SHED, refusal=reason)
+    for pk, _, _ in shed:
+        notice = partial(events.notify_robot, robot_id, "shed", reason, pk)
+        transaction.on_commit(notice, robust=True)
     # A frame is kept only in a consenting patient's recording; a shed one is never read.
     recording = {visit_id: _recording(visit_id) for visit_id in {v for _, v, _ in shed}}
     discarded = [(pk, name) for pk, visit_id, name in shed if name and not recording[visit_id]]

@@ -6,6 +6,7 @@ with RNA_REQUIRE_SERVICES=1 (CI) a missing server fails them instead.
 
 import os
 import threading
+import uuid
 from urllib.parse import urlsplit, urlunsplit
 
 import pytest
@@ -151,6 +152,18 @@ def visit(patient, robot, baseline):
     from robot.models import Visit
 
     return Visit.objects.create(robot=robot, patient=patient)
+
+
+@pytest.fixture(autouse=True)
+def _a_cache_of_its_own(settings):
+    """Each test starts with an empty cache: robots' sign-in attempts are counted there, and
+    a count left by an earlier test (or run) would slow this one's sign-ins."""
+    settings.CACHES = {
+        "default": {
+            "BACKEND": "django.core.cache.backends.locmem.LocMemCache",
+            "LOCATION": f"test-{uuid.uuid4().hex}",
+        }
+    }
 
 
 @pytest.fixture(autouse=True, scope="session")

@@ -6,6 +6,7 @@ from asgiref.sync import SyncToAsync
 from channels.testing import ChannelsLiveServerTestCase
 from channels.testing.live import set_database_connection
 from daphne.testing import DaphneProcess
+from django.conf import settings
 
 
 def _fresh_child():
@@ -18,6 +19,9 @@ def _fresh_child():
 class ForkSafeDaphneProcess(DaphneProcess):
     def __init__(self, host, get_application, **kwargs):
         kwargs["setup"] = _fresh_child
+        # Daphne's WebSocket size limits as production sets them (robot.link.limits).
+        size = settings.ROBOT_SOCKET_MAX_BYTES
+        kwargs["kwargs"] = {"websocket_max_message_size": size, "websocket_max_frame_size": size}
         super().__init__(host, get_application, **kwargs)
 
 

@@ -8,6 +8,8 @@ message type, and valid messages and rule-base files with random damage.
 import json
 from pathlib import Path
 
+import cv2
+import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -55,6 +57,13 @@ VALID_OBSERVATION = {
 }
 
 
+def _damaged_bytes(data: bytes):
+    """The bytes with one span deleted or replaced."""
+    return st.tuples(st.integers(0, len(data)), st.integers(0, 40), st.binary(max_size=12)).map(
+        lambda cut: data[: cut[0]] + cut[2] + data[cut[0] + cut[1] :]
+    )
+
+
 def _robot_answer(text: str) -> None:
     try:
         message = parse_robot_message(text)
@@ -89,13 +98,27 @@ def test_the_undamaged_observation_parses():
 
 @MANY
 @given(st.binary(max_size=2000))
-def test_any_bytes_as_a_frame_are_an_image_or_a_protocol_error(data):
+def test_any_bytes_as_a_frame_are_an_image_size_or_a_protocol_error(data):
     try:
-        image = check_jpeg(data, max_bytes=1000)
+        width, height = check_jpeg(data, max_bytes=1000, max_pixels=100_000)
     except ProtocolError as error:
         assert error.code in {"frame_too_large", "bad_jpeg"}
     else:
-        assert image.ndim == 3
+        assert 0 < width * height <= 100_000
+
+
+JPEG = cv2.imencode(".jpg", np.full((48, 64, 3), 128, np.uint8))[1].tobytes()
+
+
+@MANY
+@given(_damaged_bytes(JPEG))
+def test_a_damaged_jpeg_is_an_image_size_or_a_protocol_error(data):
+    try:
+        width, height = check_jpeg(data, max_bytes=10_000, max_pixels=100_000)
+    except ProtocolError as error:
+        assert error.code in {"frame_too_large", "bad_jpeg"}
+    else:
+        assert 0 < width * height <= 100_000
 
 
 @MANY

@@ -7,8 +7,7 @@ import pytest
 from channels.db import database_sync_to_async
 from django.utils import timezone
 
-from robot.link import commands
-from robot.link.consumer import _failure_delay
+from robot.link import commands, limits
 from robot.models import Observation, Robot, RobotCommand, RobotSession
 from tests.robots import RobotSocket, jpeg_of_a_face
 from tests.sockets import browser_socket
@@ -59,11 +58,12 @@ async def test_a_bad_or_revoked_token_is_refused_and_the_socket_closed(robot, to
 
 
 def test_repeated_sign_in_failures_from_one_address_are_slowed_down():
-    delays = [_failure_delay("10.1.2.3") for _ in range(9)]
-    assert delays[:3] == [0, 0, 0]
-    assert delays[3:] == [0.5, 1, 2, 4, 8, 16]
-    assert _failure_delay("10.9.9.9") == 0
-    assert max(_failure_delay("10.1.2.3") for _ in range(10)) == 30
+    waits = [limits.sign_in_wait("10.1.2.3", f"D2-{n}", now=1000.0) for n in range(9)]
+    # Three at once, then turns 0.5 s, 1 s, 2 s ... apart; past 30 s away, refused at once.
+    assert waits == [0, 0, 0, 0.5, 1.5, 3.5, 7.5, 15.5, None]
+    assert limits.sign_in_wait("10.9.9.9", "D2-0", now=1000.0) == 0
+    # Time passes: an attempt that waited its turn is answered without more waiting.
+    assert limits.sign_in_wait("10.1.2.3", "D2-9", now=1100.0) == 0
 
 
 async def test_messages_before_hello_are_refused_and_the_socket_stays_open(robot, token):
@@ -292,12 +292,15 @@ async def test_the_ward_sees_a_robot_come_online_and_go_offline(robot, token, nu
     await ward.disconnect()
 
 
-async def test_a_wrong_subprotocol_is_refused():
+async def test_a_wrong_subprotocol_is_refused_with_its_close_code():
     from channels.testing import WebsocketCommunicator
 
     from rna_site.asgi import application
 
     socket = WebsocketCommunicator(application, "/ws/robot/", subprotocols=["rna.v0"])
-    connected, _ = await socket.connect()
-    assert not connected
+    connected, subprotocol = await socket.connect()
+    # Accepted without a subprotocol, so the robot gets 4400, not a bare HTTP 403.
+    assert connected and subprotocol is None
+    closed = await socket.receive_output(timeout=2)
+    assert (closed["type"], closed["code"]) == ("websocket.close", 4400)
     await socket.disconnect()

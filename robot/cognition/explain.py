@@ -1,5 +1,7 @@
 """A decision in words, from its record alone (so old decisions explain themselves too)."""
 
+from robot.link.clock import describe
+
 BEHAVIOUR_WORDS = {"call": "Call the nurses", "record": "Record the data", "smile": "Smile"}
 ACTION_WORDS = {"call_nurses": "call the nurses", "record_data": "record the data"}
 
@@ -22,7 +24,18 @@ def explain(decision) -> list[str]:
             f" = {decision.appraisal[behaviour]:.2f}"
         )
     lines.append(_decided_line(decision))
+    clock = _clock_line(decision)
+    if clock:
+        lines.append(clock)
     return lines
+
+
+def _clock_line(decision) -> str | None:
+    """When the observation's time is not the robot's, why (robot.link.clock)."""
+    note = getattr(getattr(decision, "observation", None), "clock", None)
+    if not note:
+        return None
+    return f"Time: {describe(note)}."
 
 
 def _inputs_line(inputs: dict) -> str:

@@ -1,6 +1,7 @@
 """What the robot link does with the database: plain functions the consumer calls in a thread."""
 
 import datetime
+import time
 import uuid
 
 from django.conf import settings
@@ -9,6 +10,7 @@ from django.db import IntegrityError, transaction
 from django.utils import timezone
 
 from robot.link import commands
+from robot.link.clock import observation_time
 from robot.link.protocol import ObservationMessage, ProtocolError
 from robot.models import Observation, Patient, Robot, RobotCommand, RobotSession, Visit
 from robot.perception.voice import (
@@ -49,10 +51,23 @@ def end_session(session_id: int) -> None:
     RobotSession.objects.filter(pk=session_id).update(ended_at=timezone.now())
 
 
-def seen(robot_id: int, session_id: int) -> None:
+def seen(robot_id: int, session_id: int, token_hash: str | None) -> bool:
+    """Keep the robot's ``last_seen`` fresh; False when its token is no longer the one it
+    signed in with (revoked, or a new one issued)."""
     now = timezone.now()
-    Robot.objects.filter(pk=robot_id).update(last_seen=now)
+    current = Robot.objects.filter(pk=robot_id, token_hash=token_hash).update(last_seen=now)
     RobotSession.objects.filter(pk=session_id).update(last_seen=now)
+    return bool(current)
+
+
+def token_is_current(robot_id: int, token_hash: str | None) -> bool:
+    return Robot.objects.filter(pk=robot_id, token_hash=token_hash).exists()
+
+
+def notice_ref(robot_id: int, observation_id: int) -> str | None:
+    """The id of the robot's message that brought this observation, for its notices."""
+    found = Observation.objects.filter(pk=observation_id, robot_id=robot_id)
+    return found.values_list("message_id", flat=True).first()
 
 
 def open_visit(robot: Robot) -> Visit | None:
@@ -74,6 +89,14 @@ def start_visit(robot: Robot, hospital_id: str | None) -> Visit:
     return Visit.objects.create(robot=robot, patient=patient)
 
 
+def last_ts(visit: Visit | None) -> float | None:
+    """The time of the visit's latest observation: later ones are never stored earlier."""
+    if visit is None:
+        return None
+    latest = visit.observations.order_by("-ts").values_list("ts", flat=True).first()
+    return latest.timestamp() if latest else None
+
+
 def end_visit(robot: Robot) -> int:
     return Visit.objects.filter(robot=robot, ended_at__isnull=True).update(ended_at=timezone.now())
 
@@ -84,12 +107,24 @@ def store_observation(
     visit: Visit,
     message: ObservationMessage,
     jpeg: bytes | None,
+    received: float | None = None,
+    last_ts: float | None = None,
 ) -> Observation:
     """Store one observation and queue it for cognition once committed.
 
-    The robot's oldest observations still waiting beyond the newest few are shed
-    (robot.shedding), so a robot never has more than those in front of the workers.
+    Its time is the robot's within the clock's tolerance of ``received`` (the server's clock
+    when the message came, now by default), else the server's, and never earlier than
+    ``last_ts``, the visit's latest observation (robot.link.clock). The robot's oldest
+    observations still waiting beyond the newest few are shed (robot.shedding), so a robot
+    never has more than those in front of the workers.
     """
+    timing = observation_time(
+        message.ts,
+        time.time() if received is None else received,
+        last_ts,
+        settings.ROBOT_CLOCK_AHEAD_S,
+        settings.ROBOT_CLOCK_BEHIND_S,
+    )
     sound_db = message.sound_db
     environment = dict(message.environment)
     if message.pcm is not None:
@@ -111,7 +146,10 @@ def store_observation(
         visit=visit,
         session=session,
         seq=message.seq,
-        ts=datetime.datetime.fromtimestamp(message.ts, tz=datetime.UTC),
+        message_id=message.id,
+        ts=datetime.datetime.fromtimestamp(timing.ts, tz=datetime.UTC),
+        robot_ts=datetime.datetime.fromtimestamp(message.ts, tz=datetime.UTC),
+        clock=timing.note,
         sound_db=sound_db,
         head_pitch=message.head_pitch,
         distance_cm=message.distance_cm,

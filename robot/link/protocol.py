@@ -11,8 +11,6 @@ import time
 import uuid
 from typing import Annotated, Any, Literal
 
-import cv2
-import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from robot.perception.fusion import EmotionEstimate
@@ -26,10 +24,49 @@ Unit = Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)]
 Signed = Annotated[float, Field(ge=-1, le=1, allow_inf_nan=False)]
 
 
+# Every code the server may send, each documented in PROTOCOL.md (a test holds the two together).
+ERROR_CODES = frozenset(
+    {
+        "bad_json",
+        "bad_message",
+        "unknown_op",
+        "message_too_large",
+        "rate_limited",
+        "not_authenticated",
+        "already_authenticated",
+        "bad_token",
+        "token_revoked",
+        "too_many_attempts",
+        "no_hello",
+        "no_visit",
+        "unknown_patient",
+        "duplicate",
+        "frame_missing",
+        "unexpected_binary",
+        "frame_too_large",
+        "bad_jpeg",
+        "unknown_command",
+        "server_error",
+    }
+)
+# What became of one stored observation, told to the robot after its ``ack``.
+NOTICE_CODES = frozenset({"clock_rebased", "shed", "refused"})
+# WebSocket close codes the server ends a robot's socket with.
+CLOSE_BAD_PROTOCOL = 4400
+CLOSE_BAD_TOKEN = 4401
+CLOSE_NO_HELLO = 4408
+CLOSE_TOO_MANY_ATTEMPTS = 4429
+CLOSE_CODES = frozenset(
+    {CLOSE_BAD_PROTOCOL, CLOSE_BAD_TOKEN, CLOSE_NO_HELLO, CLOSE_TOO_MANY_ATTEMPTS}
+)
+
+
 class ProtocolError(Exception):
     """A message the server cannot take; sent back to the robot as an ``error``."""
 
     def __init__(self, code: str, message: str, field: str | None = None, ref: str | None = None):
+        if code not in ERROR_CODES:
+            raise ValueError(f"{code!r} is not an error code of the protocol")
         super().__init__(message)
         self.code = code
         self.message = message
@@ -38,7 +75,8 @@ class ProtocolError(Exception):
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # Strict: "55" is not a number and true is not 1 (a whole number is still a number).
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
 
 
 class Envelope(_Strict):
@@ -142,18 +180,72 @@ def parse_robot_message(text: str) -> Envelope:
         raise ProtocolError("bad_message", f"{field}: {first['msg']}", field, ref) from None
 
 
-def check_jpeg(data: bytes, max_bytes: int) -> np.ndarray:
-    """The decoded image of a binary frame; a ``ProtocolError`` for an oversized or bad one."""
+# Start-of-frame markers (baseline, progressive, lossless, arithmetic): they carry the size.
+_SOF = {0xC0, 0xC1, 0xC2, 0xC3, 0xC5, 0xC6, 0xC7, 0xC9, 0xCA, 0xCB, 0xCD, 0xCE, 0xCF}
+_STANDALONE = {0x01, *range(0xD0, 0xD8)}
+_START_OF_SCAN = 0xDA
+
+
+def jpeg_size(data: bytes) -> tuple[int, int] | None:
+    """(width, height) read from a JPEG's frame header without decoding it.
+
+    None unless the bytes start a JPEG whose segments lead to a frame header and then to
+    the start of its scan. Only the headers are read: a 6000 × 6000 frame costs nothing to
+    refuse, where decoding it would take a quarter of a second and a hundred megabytes.
+    """
+    if data[:2] != b"\xff\xd8":
+        return None
+    size = None
+    at = 2
+    while at + 4 <= len(data):
+        if data[at] != 0xFF:
+            return None
+        marker = data[at + 1]
+        if marker == 0xFF:  # fill byte before a marker
+            at += 1
+            continue
+        if marker in _STANDALONE:
+            at += 2
+            continue
+        if marker == _START_OF_SCAN:
+            return size
+        if marker in (0xD8, 0xD9):
+            return None
+        length = int.from_bytes(data[at + 2 : at + 4], "big")
+        if length < 2 or at + 2 + length > len(data):
+            return None
+        if marker in _SOF:
+            if size is not None or length < 8:
+                return None
+            height = int.from_bytes(data[at + 5 : at + 7], "big")
+            width = int.from_bytes(data[at + 7 : at + 9], "big")
+            if not width or not height:
+                return None
+            size = (width, height)
+        at += 2 + length
+    return None
+
+
+def check_jpeg(data: bytes, max_bytes: int, max_pixels: int) -> tuple[int, int]:
+    """A binary frame's (width, height); a ``ProtocolError`` for an oversized or bad one.
+
+    The workers decode the frame; here only its headers are read.
+    """
     if len(data) > max_bytes:
         raise ProtocolError(
             "frame_too_large", f"the frame has {len(data)} bytes; the limit is {max_bytes}", "frame"
         )
-    image = None
-    if data[:2] == b"\xff\xd8":
-        image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
-    if image is None:
-        raise ProtocolError("bad_jpeg", "the frame is not a decodable JPEG image", "frame")
-    return image
+    size = jpeg_size(data)
+    if size is None:
+        raise ProtocolError("bad_jpeg", "the frame is not a JPEG image", "frame")
+    width, height = size
+    if width * height > max_pixels:
+        raise ProtocolError(
+            "frame_too_large",
+            f"the frame is {width} × {height} pixels; the limit is {max_pixels} pixels",
+            "frame",
+        )
+    return size
 
 
 # ---------------------------------------------------------------- server -> robot

@@ -45,6 +45,7 @@ from django.contrib.sessions.backends.db import SessionStore
 from django.db import connections
 from django.db.models import Count
 
+from robot.link.limits import daphne_options
 from robot.models import Decision, Observation, Patient, Robot, RobotCommand, Visit, Ward
 from robot.tooling.scenarios import DISTRESSED, HAPPY, Phase, Scenario
 from robot.tooling.simulator import SimulatedRobot
@@ -223,7 +224,7 @@ def start_stack(
     try:
         stack.start(
             "daphne", "-m", "daphne", "-b", "127.0.0.1", "-p", str(stack.port),
-            "rna_site.asgi:application",
+            *daphne_options(), "rna_site.asgi:application",
         )  # fmt: skip
         if redis_url:
             worker = ["-m", "celery", "-A", "rna_site", "worker", "-l", "WARNING"]

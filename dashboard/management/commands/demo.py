@@ -6,6 +6,7 @@ from django.core.management import call_command
 from django.core.management.base import BaseCommand
 
 from dashboard.demo import seed_demo
+from robot.link.limits import daphne_options
 
 
 class Command(BaseCommand):
@@ -64,5 +65,5 @@ class Command(BaseCommand):
         from daphne.cli import CommandLineInterface
 
         CommandLineInterface().run(
-            ["--bind", host, "--port", str(port), "rna_site.asgi:application"]
+            ["--bind", host, "--port", str(port), *daphne_options(), "rna_site.asgi:application"]
         )
