@@ -10,6 +10,7 @@ from django.shortcuts import get_object_or_404, redirect, render
 from django.urls import reverse
 from django.utils import timezone
 from django.utils.dateparse import parse_datetime
+from django.utils.http import url_has_allowed_host_and_scheme
 from django.views.decorators.cache import never_cache
 from django.views.decorators.http import require_POST
 
@@ -68,7 +69,16 @@ def _answer_alert(request, pk, answer, done: str):
         messages.error(request, str(error))
     else:
         messages.success(request, f"{done} the alert for {alert.patient.full_name}.")
-    return redirect(request.POST.get("next") or reverse("dashboard-ward", args=[alert.ward_id]))
+    return redirect(_next_page(request, reverse("dashboard-ward", args=[alert.ward_id])))
+
+
+def _next_page(request, default: str) -> str:
+    """The page a form asks to go back to (``next``), when it is on this site; else ``default``."""
+    page = request.POST.get("next") or request.GET.get("next") or ""
+    safe = url_has_allowed_host_and_scheme(
+        page, allowed_hosts={request.get_host()}, require_https=request.is_secure()
+    )
+    return page if safe else default
 
 
 @require_POST
@@ -273,9 +283,15 @@ def robot_command(request, pk):
         messages.error(request, f"Unknown action {action!r}.")
         return redirect("dashboard-robot", pk=robot.pk)
     try:
-        commands.issue(robot, name, args, by=request.user)
+        commands.issue_now(robot, name, args, by=request.user)
     except ValueError as error:
         messages.error(request, f"Not sent: {error}")
+    except commands.NotSent as error:
+        messages.error(
+            request,
+            f"Not sent: {name} could not reach {robot.name}, because {error}. Nothing was "
+            "stored; try again in a moment, and tell the ward's administrator if it goes on.",
+        )
     else:
         messages.success(request, f"Sent {name} to {robot.name}.")
     return redirect("dashboard-robot", pk=robot.pk)

@@ -106,6 +106,12 @@ def notify_robot(robot_id: int, code: str, message: str, observation_id: int) ->
     )
 
 
+def check_robot_link() -> None:
+    """Raise when the channel layer cannot be reached (Redis down): a message to a group that
+    no socket is in, so nothing is delivered anywhere."""
+    async_to_sync(get_channel_layer().group_send)("robot-link-check", {"type": "link.check"})
+
+
 def revoke_robot(robot_id: int) -> None:
     """The robot's token changed: its open sockets signed in with the old one close."""
     async_to_sync(get_channel_layer().group_send)(robot_group(robot_id), {"type": "robot.revoked"})

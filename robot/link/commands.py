@@ -12,6 +12,10 @@ from robot.models import Robot, RobotCommand, Visit
 MAX_DRIVE_HOLD_S = 5.0
 
 
+class NotSent(Exception):
+    """The robot link could not take the command (its channel layer, Redis, is down)."""
+
+
 def issue(
     robot,
     name: str,
@@ -20,11 +24,13 @@ def issue(
     hold_s: float | None = None,
     decision=None,
     by=None,
+    send: bool = True,
 ) -> RobotCommand:
     """Store a command for ``robot`` and send it when the transaction commits.
 
     ``hold_s`` keeps a drive command in force (resent about 5 times a second) for that long.
     Raises ``ValueError`` naming the problem for an unknown command or bad arguments.
+    ``send=False`` leaves sending to the caller (``issue_now``).
     """
     clean = command_args(name, args or {})
     now = timezone.now()
@@ -56,7 +62,30 @@ def issue(
         Visit.objects.filter(robot=robot, ended_at__isnull=True).update(
             recording_requested=clean["action"] == "start"
         )
-    transaction.on_commit(lambda: events.send_robot_command(robot.pk, command.key))
+    if send:
+        transaction.on_commit(lambda: events.send_robot_command(robot.pk, command.key))
+    return command
+
+
+def issue_now(robot, name: str, args: dict | None = None, *, by) -> RobotCommand:
+    """A person's command, for the page they wait on: stored only if the robot link takes it.
+
+    ``NotSent`` when the channel layer cannot be reached: then nothing is stored. Should it
+    fail between that check and the send, the command is kept as expired, so that it is
+    never sent late. ``ValueError`` for a bad command, as ``issue``.
+    """
+    command_args(name, args or {})
+    try:
+        events.check_robot_link()
+    except Exception as error:
+        raise NotSent(f"the robot link cannot be reached ({error})") from error
+    with transaction.atomic():
+        command = issue(robot, name, args, by=by, send=False)
+    try:
+        events.send_robot_command(robot.pk, command.key)
+    except Exception as error:
+        RobotCommand.objects.filter(pk=command.pk).update(expires_at=command.created_at)
+        raise NotSent(f"the robot link failed while sending ({error})") from error
     return command
 
 
