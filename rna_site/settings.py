@@ -239,6 +239,8 @@ ROBOT_RATE_BURST_S = env_int("RNA_RATE_BURST_S", 2, minimum=1)
 # The ASGI server's own limit on a WebSocket message: above RNA's, so that an oversized message
 # gets RNA's error and the socket stays; the server drops the socket past this one (1009).
 ROBOT_SOCKET_MAX_BYTES = env_int("RNA_SOCKET_MAX_BYTES", 8 * 1024 * 1024, minimum=1024)
+# `manage.py runserver` (daphne's) reads these; the daphne command takes them as options.
+DAPHNE_WEBSOCKET_MAX_MESSAGE_SIZE = DAPHNE_WEBSOCKET_MAX_FRAME_SIZE = ROBOT_SOCKET_MAX_BYTES
 if max(ROBOT_MAX_FRAME_BYTES, ROBOT_MAX_MESSAGE_BYTES) >= ROBOT_SOCKET_MAX_BYTES:
     raise ImproperlyConfigured(
         "RNA_SOCKET_MAX_BYTES must be above RNA_MAX_FRAME_BYTES and RNA_MAX_MESSAGE_BYTES"

@@ -122,6 +122,8 @@ class Tally:
     acks: int = 0
     commands: list[dict] = field(default_factory=list)
     errors: list[dict] = field(default_factory=list)
+    # What became of its observations: re-based on the server's clock, shed, refused.
+    notices: list[dict] = field(default_factory=list)
     reconnects: int = 0
     expression: str = "neutral"
     recording: bool = False
@@ -261,6 +263,8 @@ class SimulatedRobot:
             elif op == "error":
                 self.tally.errors.append(message)
                 self.say(f"error {message['code']}: {message['message']}")
+            elif op == "notice":
+                self.tally.notices.append(message)
             elif op == "command":
                 await self._obey(socket, message["command"])
 
