@@ -74,6 +74,7 @@ class RobotConsumer(AsyncWebsocketConsumer):
             # Accepted without a subprotocol, then closed: a refusal before accept() is only
             # an HTTP 403, and the robot could not tell it from any other.
             await self.accept()
+            self.closing = True
             await self.close(code=CLOSE_BAD_PROTOCOL, reason=f"this server speaks {PROTOCOL}")
             return
         self.limits = limits.ConnectionLimits(
