@@ -22,11 +22,13 @@ from being stored meanwhile: there a turn takes no lock.
 
 import logging
 from dataclasses import dataclass
+from functools import partial
 
 from django.db import connection, transaction
 from django.db.models import F
 from django.utils import timezone
 
+from robot import events
 from robot.behaviour.recording import is_recording
 from robot.models import Observation, VisitState
 
@@ -96,6 +98,10 @@ def shed_backlog(visit_id: int, keep: int = WAITING_FRAMES_PER_ROBOT) -> list[in
     reason = f"shed under load: {keep} newer frames of the robot were waiting"
     ids = [pk for pk, *_ in shed]
     Observation.objects.filter(pk__in=ids).update(status=Observation.Status.SHED, refusal=reason)
+    # The robot hears which of its observations were shed once that is committed.
+    for pk, _, _, robot_id in shed:
+        notice = partial(events.notify_robot, robot_id, "shed", reason, pk)
+        transaction.on_commit(notice, robust=True)
     # A frame is kept only in a consenting patient's recording; a shed one is never read, and
     # the sound is never kept.
     keep_frames = is_recording(visit_id)

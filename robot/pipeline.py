@@ -24,12 +24,13 @@ decided is refused alone, with the reason, and the round's other decisions stand
 import logging
 import time
 from contextlib import contextmanager
+from functools import partial
 
 from django.conf import settings
 from django.db import DatabaseError, transaction
 from django.utils import timezone
 
-from robot import claim
+from robot import claim, events
 from robot.behaviour import actions, approach
 from robot.cognition import step
 from robot.cognition.step import Knowledge, Percept, VisitState
@@ -111,10 +112,13 @@ def _decide_in_turn(turn: claim.Turn, seen: Perceived) -> Decision | None:
 
 
 def refuse(observation: Observation, reason: str) -> None:
+    """Refuse the observation alone, with the reason; the robot hears of it once committed."""
     Observation.objects.filter(pk=observation.pk).update(
         status=Observation.Status.REFUSED, refusal=reason[:200]
     )
     logger.warning("observation %s refused: %s", observation.pk, reason)
+    notice = partial(events.notify_robot, observation.robot_id, "refused", reason, observation.pk)
+    transaction.on_commit(notice, robust=True)
 
 
 def decide(observation_id: int, perceived: Perceived | None = None) -> Decision | None:
