@@ -435,6 +435,8 @@ class Engine:
         self._plain = not any(o.lock_range or o.lock_previous for o in self.outputs)
         self._scalars = [(o.name, plan.scalar) for o, plan in zip(self.outputs, plans, strict=True)]
         self.rules = list(rules)
+        # Rules are fixed once compiled; their text is asked for at every traced evaluation.
+        self._rule_texts = [r.text for r in self.rules]
 
     def _resolution_of(self, o: OutputVariable) -> int:
         return self.resolution or o.resolution or DISCRETISATIONS[self.discretisation]
@@ -520,8 +522,14 @@ class Engine:
                 + ", ".join(v.name for v in self.inputs)
             )
 
-    def evaluate(self, inputs: Mapping[str, float], *, trace: bool = False) -> Result:
-        """Evaluate one input (name -> number). Values are clipped to their variable's range."""
+    def evaluate(
+        self, inputs: Mapping[str, float], *, trace: bool = False, sets: bool = True
+    ) -> Result:
+        """Evaluate one input (name -> number). Values are clipped to their variable's range.
+
+        With ``trace``, the result also holds the memberships, the rules' strengths and texts
+        and, unless ``sets`` is False, each output's aggregated set (for plotting; the dearest
+        part of a trace, so a caller that only explains a decision goes without it)."""
         xs = []
         for name, lo, hi in self._in_specs:
             try:
@@ -555,10 +563,14 @@ class Engine:
         memberships: dict[str, dict[str, float]] = {v.name: {} for v in self.inputs}
         for k, (i, t) in enumerate(self._term_list):
             memberships[self.inputs[i].name][t.name] = m[k]
-        aggregated = {
-            name: plan.trace(lv)
-            for name, plan, lv in zip(self._out_names, self._plans, levels, strict=True)
-        }
+        aggregated = (
+            {
+                name: plan.trace(lv)
+                for name, plan, lv in zip(self._out_names, self._plans, levels, strict=True)
+            }
+            if sets
+            else None
+        )
         return Result(
             outputs,
             defaulted,
@@ -566,7 +578,7 @@ class Engine:
             memberships,
             list(s),
             aggregated,
-            [r.text for r in self.rules],
+            list(self._rule_texts),
         )
 
     def evaluate_batch(

@@ -44,10 +44,14 @@ def held(percept: Percept, knowledge: Knowledge, weights: Weights) -> step.Outco
     for second in range(MOST_HELD_S):
         at = Percept(**{**percept.__dict__, "ts": percept.ts + second})
         outcome, after = step.decide(at, state, knowledge, weights)
-        if after.appraisal.levels == state.appraisal.levels and after.gates == state.gates:
+        if after.appraisal.levels == state.appraisal.levels and _gates(after) == _gates(state):
             break
         state = after
     return outcome
+
+
+def _gates(state: VisitState) -> dict:
+    return {b: (g.active, g.charge, g.crossing) for b, g in state.gates.items()}
 
 
 def evaluate(spec: dict, inputs: dict, confidence: float = 0.9, weights=None, facts=None) -> dict:

@@ -10,7 +10,6 @@ cognitive appraisal, behaviour selection) as plain functions. Live decisions
 with the rule base that decided gives exactly the recorded decisions by construction.
 """
 
-import copy
 import logging
 import math
 from collections.abc import Mapping
@@ -83,6 +82,9 @@ class VisitState:
     def to_json(self) -> dict:
         return {"ea": self.appraisal.to_state(), "gates": dump_gates(self.gates), "ts": self.ts}
 
+    def copy(self) -> "VisitState":
+        return VisitState.from_json(self.to_json())
+
 
 @dataclass(frozen=True)
 class Outcome:
@@ -120,7 +122,7 @@ def decide(
     percept: Percept, state: VisitState, knowledge: Knowledge, weights: Weights
 ) -> tuple[Outcome, VisitState]:
     """The decision for ``percept`` and the visit's memory after it; ``state`` is unchanged."""
-    state = copy.deepcopy(state)
+    state = state.copy()
     facts = knowledge.facts
     rule_base = knowledge.rule_base
 
@@ -134,7 +136,7 @@ def decide(
         percept.environment,
         facts,
     )
-    result = rule_base.engine.evaluate(inputs["values"], trace=True)
+    result = rule_base.engine.evaluate(inputs["values"], trace=True, sets=False)
     x_fkbs = {}
     for behaviour, (output, _) in BEHAVIOUR_OUTPUTS.items():
         value = result.outputs[output]
