@@ -24,6 +24,7 @@ import difflib
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import NoReturn
 
 from .errors import RuleSyntaxError
 from .hedges import ANY, HEDGES
@@ -67,6 +68,7 @@ def tokenize(text: str, line: int = 1, column: int = 1) -> list[Token]:
         if m is None:
             raise RuleSyntaxError(f"unexpected character {text[pos]!r}", line, pos - line_start + 1)
         kind = m.lastgroup
+        assert kind is not None  # every alternative of _TOKEN is a named group
         value = m.group()
         if kind == "nl":
             line += 1
@@ -113,7 +115,7 @@ class Proposition:
 
 @dataclass(frozen=True)
 class And:
-    operands: tuple
+    operands: tuple[Node, ...]
 
     def text(self) -> str:
         return " AND ".join(_wrap(o, Or) for o in self.operands)
@@ -121,7 +123,7 @@ class And:
 
 @dataclass(frozen=True)
 class Or:
-    operands: tuple
+    operands: tuple[Node, ...]
 
     def text(self) -> str:
         return " OR ".join(o.text() for o in self.operands)
@@ -129,13 +131,17 @@ class Or:
 
 @dataclass(frozen=True)
 class Not:
-    operand: object
+    operand: Node
 
     def text(self) -> str:
         return "NOT " + _wrap(self.operand, (And, Or), always=True)
 
 
-def _wrap(node, types, always=False) -> str:
+# An antecedent: a proposition, or AND / OR / NOT of antecedents.
+Node = Proposition | And | Or | Not
+
+
+def _wrap(node: Node, types: type | tuple[type, ...], always: bool = False) -> str:
     if isinstance(node, types) or (always and not isinstance(node, Not)):
         return f"({node.text()})"
     return node.text()
@@ -153,7 +159,7 @@ class Consequent:
 
 @dataclass(frozen=True)
 class Rule:
-    antecedent: object
+    antecedent: Node
     consequents: tuple[Consequent, ...]
     weight: float = 1.0
 
@@ -203,7 +209,7 @@ class _Parser:
     def tok(self) -> Token:
         return self.toks[self.i]
 
-    def fail(self, message, tok=None, valid=None):
+    def fail(self, message, tok=None, valid=None) -> NoReturn:
         tok = tok or self.tok
         raise RuleSyntaxError(message, tok.line, tok.column, valid)
 
