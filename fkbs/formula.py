@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Callable, Mapping
+from typing import NoReturn
 
 import numpy as np
 
@@ -79,7 +80,10 @@ FUNCTIONS: dict[str, tuple[int, Callable]] = {
 }
 _JFL_NAMES = {"ln": "log", "log": "log10"}
 
-_BINARY = {
+# What a formula computes with: a float, or an array of them.
+Value = float | np.ndarray
+
+_BINARY: dict[str, Callable[[Value, Value], Value]] = {
     "+": np.add,
     "-": np.subtract,
     "*": np.multiply,
@@ -89,7 +93,7 @@ _BINARY = {
     "and": lambda a, b: np.where((np.asarray(a) != 0) & (np.asarray(b) != 0), 1.0, 0.0),
     "or": lambda a, b: np.where((np.asarray(a) != 0) | (np.asarray(b) != 0), 1.0, 0.0),
 }
-_UNARY = {
+_UNARY: dict[str, Callable[[Value], Value]] = {
     "-": np.negative,
     "~": np.negative,
     "+": np.positive,
@@ -120,17 +124,19 @@ class Formula:
         self.text = _text(self.tree)
 
     # ------------------------------------------------------------------ parsing
-    def _fail(self, why: str):
+    def _fail(self, why: str) -> NoReturn:
         raise TermParameterError(f"formula {self.source!r}: {why}")
 
-    def _tokenize(self, text: str):
-        tokens, pos = [], 0
+    def _tokenize(self, text: str) -> list[tuple[str, str]]:
+        tokens: list[tuple[str, str]] = []
+        pos = 0
         text = text.rstrip()
         while pos < len(text):
             m = _TOKEN.match(text, pos)
             if m is None or m.end() == pos:
                 self._fail(f"unexpected character {text[pos:].lstrip()[:1]!r}")
             kind = m.lastgroup
+            assert kind is not None  # every match of _TOKEN ends in one of its named groups
             value = m.group(kind)
             if kind == "name" and value.lower() in ("and", "or"):
                 kind, value = "op", value.lower()
@@ -294,7 +300,7 @@ def _text(node, names: Mapping[str, str] | None = None) -> str:
     return f"{fname}({', '.join(_text(a, names) for a in node[2])})"
 
 
-def jfuzzylogic_text(formula: Formula) -> str:
+def jfuzzylogic_text(formula: Formula) -> str | None:
     """The formula as jFuzzyLogic writes it (`ln`, `log`); `None` if jFuzzyLogic lacks a part."""
     allowed = {"exp", "log", "log10", "sin", "cos", "tan", "abs", "fabs"}
 
