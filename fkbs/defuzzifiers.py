@@ -317,17 +317,17 @@ class ExactPlan:
         for k, _, _ in dyn:
             dyn_cols.append(fill[k])
             fill[k] += 1
-        col_k = np.array(col_k, dtype=int)
+        cols = np.array(col_k, dtype=int)
         X = np.array(self.X)
         lay = SimpleNamespace(Q=q)
         lay.one_cols = np.array([ends[k] for k in ks], dtype=int)
         lay.static_idx = np.array(static_idx, dtype=int)
         lay.static_val = np.array(static_val)
         lay.sort_blocks = [(starts[k] + 1, ends[k]) for k in ks if ends[k] - starts[k] - 1 >= 2]
-        lay.Aq = A[:, col_k]
-        lay.Dq = D[:, col_k]
-        lay.X0q = X[:-1][col_k]
-        lay.Wq = np.diff(X)[col_k]
+        lay.Aq = A[:, cols]
+        lay.Dq = D[:, cols]
+        lay.X0q = X[:-1][cols]
+        lay.Wq = np.diff(X)[cols]
         left = np.array([c for k in ks for c in range(starts[k], ends[k])], dtype=int)
         lay.L, lay.R = left, left + 1
         mh = [(c, k, pq) for c, (k, kind, pq) in zip(dyn_cols, dyn, strict=True) if kind == "mh"]
