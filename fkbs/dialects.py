@@ -37,6 +37,7 @@ import math
 import re
 
 from .errors import FileFormatError
+from .rules import Consequent, Rule
 
 DIALECTS = ("iec", "jfuzzylogic", "fuzzylite")
 
@@ -205,24 +206,27 @@ def unique_terms(variable: str, terms: list, notes: list[str]) -> list:
     return out
 
 
-def fuzzylite_rule(rule):
+def fuzzylite_rule(rule: Rule) -> Rule:
     """fuzzylite passes a rule's strength through each consequent's hedges in turn and keeps the
     result for the next consequent (`then a is very x and b is y` gives b very(w) too); fkbs
     hedges each consequent on its own, so the reader spells the chain out."""
     chain: tuple[str, ...] = ()
-    consequents = []
+    consequents: list[Consequent] = []
     for c in rule.consequents:
         chain = (*c.hedges, *chain)
         consequents.append(type(c)(c.variable, c.term, chain))
     return type(rule)(rule.antecedent, tuple(consequents), rule.weight)
 
 
-def fuzzylite_pieces(rule) -> list:
+def fuzzylite_pieces(rule: Rule) -> list[Rule]:
     """The rule as fuzzylite must read it back: each consequent's hedges written as what it adds
     to the hedges before it (the inverse of `fuzzylite_rule`). Where a consequent's hedges do not
     extend the previous ones, or an output comes again, the rule is cut in two, which evaluates
     the same."""
-    pieces, current, seen, prev = [], [], set(), ()
+    pieces: list[list[Consequent]] = []
+    current: list[Consequent] = []
+    seen: set[str] = set()
+    prev: tuple[str, ...] = ()
     for c in rule.consequents:
         chain = c.hedges
         extends = len(chain) >= len(prev) and chain[len(chain) - len(prev) :] == prev
