@@ -31,7 +31,7 @@ class Term:
 
     kind: ClassVar[str] = ""
     param_names: ClassVar[tuple[str, ...]] = ()
-    sugeno: ClassVar[bool] = False
+    sugeno: bool = False  # a Function term decides per instance
 
     def __init__(self, name: str, *params: float):
         self.name = str(name)
