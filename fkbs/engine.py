@@ -38,11 +38,15 @@ from .rules import (
     parse_rules,
     propositions,
 )
+from .terms import Function, Term
 from .variables import InputVariable, OutputVariable
 
 # The fine grid on which exact integration falls back for curved sets.
 FINE_RESOLUTION = 10001
 CHUNK = 16384
+
+# The (rule index, consequent hedges) whose strengths feed one piece of a plan.
+_Feeds = list[tuple[int, tuple[str, ...]]]
 
 _HEDGE_CODE = {
     "not": "(1.0 - {})",
@@ -254,10 +258,10 @@ class Engine:
         in_index = {v.name: i for i, v in enumerate(self.inputs)}
         outputs = {o.name: o for o in self.outputs}
         term_index: dict[tuple[str, str], int] = {}
-        term_list = []
+        term_list: list[tuple[int, Term]] = []
         for v in self.inputs:
             for t in v.terms:
-                if t.kind == "function" and t.formula.names - {"x"}:
+                if isinstance(t, Function) and t.formula.names - {"x"}:
                     raise DefinitionError(
                         f"input {v.name!r}: function term {t.name!r} may use only x, not "
                         + ", ".join(sorted(t.formula.names - {"x"}))
@@ -265,8 +269,8 @@ class Engine:
                 term_index[(v.name, t.name)] = len(term_list)
                 term_list.append((in_index[v.name], t))
         props: dict[Proposition, int] = {}
-        for r in rules:
-            for p in propositions(r.antecedent):
+        for rule in rules:
+            for p in propositions(rule.antecedent):
                 if p.variable not in outputs:
                     props.setdefault(p, len(props))
 
@@ -312,13 +316,13 @@ class Engine:
         # Chained rules (fuzzylite): a proposition on an output is the activation that the rules
         # before this one gave that term, accumulated with the output's norm (a sum when a
         # weighted output has none).
-        concluded: dict[tuple[str, str], list[tuple[int, tuple]]] = {}
+        concluded: dict[tuple[str, str], list[tuple[int, tuple[str, ...]]]] = {}
         chained_norms = {}
         for o in self.outputs:
             chained_norms[o.name] = (
                 o.aggregation if o.weighted or o.is_sugeno else self.aggregation_of(o)
             ) or _norms.NORMS["sum"]
-        acc_names = {}
+        acc_names: dict[str, str] = {}
         for name, norm in chained_norms.items():
             acc_names[name] = f"_chain{len(acc_names)}"
             vns[acc_names[name]] = norm.compute
@@ -408,8 +412,8 @@ class Engine:
                 else:
                     s_lv.append(_fold_scalar(norm, [level(r, h, True) for r, h in idx]))
                     acc = level(*idx[0], False)
-                    for r, h in idx[1:]:
-                        acc = f"{key}({acc}, {level(r, h, False)})"
+                    for r, hs in idx[1:]:
+                        acc = f"{key}({acc}, {level(r, hs, False)})"
                     v_lv.append(acc)
             s_levels.append("(" + "".join(f"{c}, " for c in s_lv) + ")")
             v_levels.append("(" + "".join(f"{c}, " for c in v_lv) + ")")
@@ -436,10 +440,12 @@ class Engine:
         self._scalars = [(o.name, plan.scalar) for o, plan in zip(self.outputs, plans, strict=True)]
         self.rules = list(rules)
 
-    def _resolution_of(self, o: OutputVariable) -> int:
-        return self.resolution or o.resolution or DISCRETISATIONS[self.discretisation]
+    def _resolution_of(self, o: OutputVariable, mode: str) -> int:
+        return self.resolution or o.resolution or DISCRETISATIONS[mode]
 
-    def _plan(self, o: OutputVariable, rules: list[Rule]):
+    def _plan(
+        self, o: OutputVariable, rules: list[Rule]
+    ) -> tuple[ExactPlan | SampledPlan | WeightedPlan, list[_Feeds], _norms.Norm]:
         """Defuzzification plan for output `o`, the (rule, consequent hedges) whose strengths feed
         each plan piece, and the norm that combines the strengths of one piece."""
         pairs = [
@@ -471,7 +477,12 @@ class Engine:
         terms = [o.term(n) for n in names]
         if self.discretisation is not None:
             plan = SampledPlan(
-                o, terms, self.implication, agg, self._resolution_of(o), self.discretisation
+                o,
+                terms,
+                self.implication,
+                agg,
+                self._resolution_of(o, self.discretisation),
+                self.discretisation,
             )
             return plan, groups, agg
         exact = (
@@ -509,7 +520,7 @@ class Engine:
                 return ("tsukamoto6", t, o.minimum, o.maximum)
             return ("tsukamoto", t)
         mode = self.discretisation
-        return _term_centroid(o, t, None if mode is None else self._resolution_of(o), mode)
+        return _term_centroid(o, t, None if mode is None else self._resolution_of(o, mode), mode)
 
     # ------------------------------------------------------------------ evaluation
     def _unknown(self, inputs: Mapping) -> None:
@@ -656,9 +667,9 @@ def _lock_previous(v, defaulted, previous):
 
 def _term_centroid(o: OutputVariable, t, resolution, mode) -> float:
     if t.points() is not None and mode is None:
-        plan = ExactPlan(o, [t], "min", "max")
-        return segments_defuzz("centroid", plan.segments([1.0]))
-    plan = SampledPlan(
+        exact = ExactPlan(o, [t], "min", "max")
+        return segments_defuzz("centroid", exact.segments([1.0]))
+    sampled = SampledPlan(
         o,
         [t],
         _norms.NORMS["min"],
@@ -666,7 +677,7 @@ def _term_centroid(o: OutputVariable, t, resolution, mode) -> float:
         resolution or FINE_RESOLUTION,
         mode or "fine",
     )
-    return float(plan.scalar((1.0,), None, None)[0])
+    return float(sampled.scalar((1.0,), None, None)[0])
 
 
 __all__ = ["BatchResult", "Engine", "Result"]
