@@ -21,6 +21,8 @@ MATLAB and fuzzylite added).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import NoReturn
 
 from . import dialects as _dialects
 from . import formula as _formula
@@ -38,9 +40,11 @@ from .errors import (
 from .rules import (
     PERMISSIVE,
     And,
+    Consequent,
     Not,
     Or,
     Proposition,
+    Rule,
     Syntax,
     Token,
     parse_tokens,
@@ -189,21 +193,25 @@ def fmt(v: float) -> str:
     return repr(float(v))
 
 
+# A setting as a file gives it: (value token, keyword token).
+_Setting = tuple[Token, Token]
+
+
 class _Variable:
     """What a FUZZIFY or DEFUZZIFY block says, before the dialect decides what it means."""
 
     def __init__(self, token: Token, output: bool):
         self.token = token
         self.output = output
-        self.terms: list = []
-        self.range = None
-        self.method = None
+        self.terms: list[tuple[Token, _terms.Term]] = []  # (name token, term)
+        self.range: tuple[float, float] | None = None
+        self.method: tuple[str, Token] | None = None  # (fkbs method, its token)
         self.tsukamoto = False
-        self.default = None
+        self.default: float | None = None
         self.no_change = False
-        self.accu = None
+        self.accu: _Setting | None = None
         self.lock_range = False
-        self.resolution = None
+        self.resolution: tuple[float, Token] | None = None  # (points, keyword token)
 
 
 class _Block:
@@ -214,7 +222,8 @@ class _Block:
         self.declared_out: dict = {}
         self.fuzzify: dict[str, _Variable] = {}
         self.defuzzify: dict[str, _Variable] = {}
-        self.ruleblocks: list = []  # (ops {WORD: (value token, keyword token)}, rules)
+        # (operators {WORD: setting}, rules [(label, rule tokens)])
+        self.ruleblocks: list[tuple[dict[str, _Setting], list[tuple[Token, list[Token]]]]] = []
 
 
 class _Reader:
@@ -233,7 +242,7 @@ class _Reader:
     def tok(self) -> Token:
         return self.toks[self.i]
 
-    def fail(self, message, tok=None):
+    def fail(self, message, tok=None) -> NoReturn:
         raise FileFormatError(message, (tok or self.tok).line, self.path)
 
     def next(self) -> Token:
@@ -511,7 +520,7 @@ class _Reader:
             self.reference()
         return self.number()
 
-    def reference(self):
+    def reference(self) -> NoReturn:
         t = self.tok
         self.fail(
             f"term parameters that name variables ({t.value!r}) are not supported: give numbers",
@@ -552,10 +561,10 @@ class _Reader:
                     + ", ".join(_dialects.FUZZYLITE_TERMS),
                     fn,
                 )
-            kind, order = spec
-            if kind == "function":
+            fl_kind, order = spec
+            if fl_kind == "function":
                 return _terms.Function(name.value, self.formula_text())
-            return fuzzylite_term(kind, order, name.value, self.parameters())
+            return fuzzylite_term(fl_kind, order, name.value, self.parameters())
         if self.dialect == "jfuzzylogic":
             return self.jfuzzylogic_term(name, fn)
         kind = FUNCTIONS.get(word.lower())
@@ -608,13 +617,13 @@ class _Reader:
             return _terms.Cosine(name.value, params[1], 2.0 * params[0])
         return _terms.make(kinds[word], name.value, params)
 
-    def rule_block(self):
+    def rule_block(self) -> tuple[dict[str, _Setting], list[tuple[Token, list[Token]]]]:
         if self.tok.kind == "name" and not self.at(
             "AND", "OR", "ACT", "ACCU", "RULE", "END_RULEBLOCK", "ENABLED"
         ):
             self.i += 1
-        ops = {}
-        rules = []
+        ops: dict[str, _Setting] = {}
+        rules: list[tuple[Token, list[Token]]] = []
         while not self.at("END_RULEBLOCK"):
             t = self.tok
             if t.kind == "end":
@@ -766,7 +775,8 @@ def _build(block: _Block, dialect: str, path, errors, notes) -> Engine:
                 decl[v] = (info.token, None)
                 notes.append(f"{v}: not declared; its {kw} block declares it, as jFuzzyLogic does")
 
-    ruleblock_accu = {}  # output -> (norm, token) from the rule blocks that conclude it
+    # output -> (norm, ACCU setting) from the rule blocks that conclude it
+    ruleblock_accu: dict[str, tuple[str, _Setting | None]] = {}
     settings = _operators(block, dialect, path, notes)
     in_terms = {
         v: [n.value for n, _ in blocks_in[v].terms] if v in blocks_in else [] for v in decl_in
@@ -808,18 +818,19 @@ def _build(block: _Block, dialect: str, path, errors, notes) -> Engine:
                 for c in rule.consequents:
                     seen = ruleblock_accu.setdefault(c.variable, (norm, accu))
                     if seen[0] != norm:
+                        setting = accu or seen[1]
                         raise FileFormatError(
                             f"output {c.variable!r} is concluded by rule blocks with different "
                             f"ACCU ({seen[0]} and {norm})",
-                            (accu or seen[1])[1].line if (accu or seen[1]) else 0,
+                            setting[1].line if setting else 0,
                             path,
                         )
 
     inputs = []
     for v in decl_in:
-        info = blocks_in.get(v)
-        lo, hi = _universe(v, info, decl_in[v], dialect, path, notes)
-        terms = [t for _, t in info.terms] if info else []
+        fuzzify = blocks_in.get(v)
+        lo, hi = _universe(v, fuzzify, decl_in[v], dialect, path, notes)
+        terms = [t for _, t in fuzzify.terms] if fuzzify else []
         if dialect == "fuzzylite":
             terms = _dialects.unique_terms(v, terms, notes)
         try:
@@ -1200,10 +1211,12 @@ def _rule_text(rule, dialect: str) -> str:
     return f"IF {ante} THEN {cons}{weight}"
 
 
-def _split(rule, keep) -> list:
+def _split(rule: Rule, keep: Callable[[Consequent], bool]) -> list[Rule]:
     """The rule as one rule per run of consequents that `keep` accepts and that names each output
     once (what a dialect without repeated outputs can say; it evaluates the same)."""
-    out, seen, current = [], set(), []
+    out: list[list[Consequent]] = []
+    seen: set[str] = set()
+    current: list[Consequent] = []
     for c in rule.consequents:
         if not keep(c):
             continue
@@ -1267,20 +1280,20 @@ def _iec_block(engine: Engine) -> str:
         out.append(f"    RANGE := ({fmt(v.minimum)} .. {fmt(v.maximum)});")
         out += [f"    TERM {t.name} := {_term_text(t, 'iec')};" for t in v.terms]
         out += ["END_FUZZIFY", ""]
-    for v in engine.outputs:
-        out.append(f"DEFUZZIFY {v.name}")
-        out.append(f"    RANGE := ({fmt(v.minimum)} .. {fmt(v.maximum)});")
-        out += [f"    TERM {t.name} := {_term_text(t, 'iec')};" for t in v.terms]
-        method = _WRITE_METHOD[v.defuzzifier] + (" TSUKAMOTO" if v.tsukamoto else "")
+    for o in engine.outputs:
+        out.append(f"DEFUZZIFY {o.name}")
+        out.append(f"    RANGE := ({fmt(o.minimum)} .. {fmt(o.maximum)});")
+        out += [f"    TERM {t.name} := {_term_text(t, 'iec')};" for t in o.terms]
+        method = _WRITE_METHOD[o.defuzzifier] + (" TSUKAMOTO" if o.tsukamoto else "")
         out.append(f"    METHOD : {method};")
-        out.append(f"    DEFAULT := {fmt(v.default)};")
-        if v.aggregation is not None:
-            out.append(f"    ACCU : {v.aggregation.fcl};")
-        locks = [w for w, on in (("PREVIOUS", v.lock_previous), ("RANGE", v.lock_range)) if on]
+        out.append(f"    DEFAULT := {fmt(o.default)};")
+        if o.aggregation is not None:
+            out.append(f"    ACCU : {o.aggregation.fcl};")
+        locks = [w for w, on in (("PREVIOUS", o.lock_previous), ("RANGE", o.lock_range)) if on]
         if locks:
             out.append(f"    LOCK : {', '.join(locks)};")
-        if v.resolution is not None:
-            out.append(f"    RESOLUTION := {v.resolution};")
+        if o.resolution is not None:
+            out.append(f"    RESOLUTION := {o.resolution};")
         out += ["END_DEFUZZIFY", ""]
     out.append("RULEBLOCK rules")
     out.append(f"    AND : {engine.conjunction.fcl};")
@@ -1334,22 +1347,22 @@ def _jfuzzylogic_block(engine: Engine) -> str:
             out.append(f"FUZZIFY {v.name}")
             out += [f"    TERM {t.name} := {_term_text(t, 'jfuzzylogic')};" for t in v.terms]
             out += ["END_FUZZIFY", ""]
-    for v in engine.outputs:
-        out.append(f"DEFUZZIFY {v.name}")
-        out += [f"    TERM {t.name} := {_term_text(t, 'jfuzzylogic', names)};" for t in v.terms]
-        method = _WRITE_METHOD[v.defuzzifier]
-        if method == "COGS" and any(t.kind in ("function", "linear") for t in v.terms):
+    for o in engine.outputs:
+        out.append(f"DEFUZZIFY {o.name}")
+        out += [f"    TERM {t.name} := {_term_text(t, 'jfuzzylogic', names)};" for t in o.terms]
+        method = _WRITE_METHOD[o.defuzzifier]
+        if method == "COGS" and any(t.kind in ("function", "linear") for t in o.terms):
             method = "COGF"
         out.append(f"    METHOD : {method};")
-        out.append(f"    DEFAULT := {'NC' if math.isnan(v.default) else fmt(v.default)};")
-        out.append(f"    RANGE := ({fmt(v.minimum)} .. {fmt(v.maximum)});")
+        out.append(f"    DEFAULT := {'NC' if math.isnan(o.default) else fmt(o.default)};")
+        out.append(f"    RANGE := ({fmt(o.minimum)} .. {fmt(o.maximum)});")
         out += ["END_DEFUZZIFY", ""]
     for k, name in enumerate(dict.fromkeys(accu.values()) or ["max"], start=1):
-        rules = [
-            piece
-            for r in engine.rules
-            for piece in _split(r, lambda c, name=name: accu[c.variable] == name)
-        ]
+
+        def in_block(c: Consequent, name: str = name) -> bool:
+            return accu[c.variable] == name
+
+        rules = [piece for r in engine.rules for piece in _split(r, in_block)]
         out.append(f"RULEBLOCK rules{k}" if len(set(accu.values())) > 1 else "RULEBLOCK rules")
         out.append(f"    AND : {pair};")
         out.append(f"    ACT : {act};")
@@ -1376,26 +1389,26 @@ def _fuzzylite_block(engine: Engine) -> str:
         out.append(f"    RANGE := ({fmt(v.minimum)} .. {fmt(v.maximum)});")
         out += [f"    TERM {t.name} := {_term_text(t, 'fuzzylite')};" for t in v.terms]
         out += ["END_FUZZIFY", ""]
-    for v in engine.outputs:
-        check_weighted(v, "fuzzylite")
-        out.append(f"DEFUZZIFY {v.name}")
-        out.append(f"    RANGE := ({fmt(v.minimum)} .. {fmt(v.maximum)});")
-        out += [f"    TERM {t.name} := {_term_text(t, 'fuzzylite')};" for t in v.terms]
-        weighted = v.weighted or v.is_sugeno
-        method = {"weighted_sum": "COGSS"}.get(v.defuzzifier, _WRITE_METHOD[v.defuzzifier])
+    for o in engine.outputs:
+        check_weighted(o, "fuzzylite")
+        out.append(f"DEFUZZIFY {o.name}")
+        out.append(f"    RANGE := ({fmt(o.minimum)} .. {fmt(o.maximum)});")
+        out += [f"    TERM {t.name} := {_term_text(t, 'fuzzylite')};" for t in o.terms]
+        weighted = o.weighted or o.is_sugeno
+        method = {"weighted_sum": "COGSS"}.get(o.defuzzifier, _WRITE_METHOD[o.defuzzifier])
         out.append(f"    METHOD : {method};")
         if weighted:
-            if v.aggregation is not None and v.aggregation.name != "sum":
-                out.append(f"    ACCU : {_fuzzylite_norm(v.aggregation)};")
-            elif v.tsukamoto and v.aggregation is None:
+            if o.aggregation is not None and o.aggregation.name != "sum":
+                out.append(f"    ACCU : {_fuzzylite_norm(o.aggregation)};")
+            elif o.tsukamoto and o.aggregation is None:
                 raise ExportError(
-                    f"output {v.name!r}: fuzzylite accumulates a term's activations before "
+                    f"output {o.name!r}: fuzzylite accumulates a term's activations before "
                     "inverting it; give the output an aggregation"
                 )
         else:
-            out.append(f"    ACCU : {_fuzzylite_norm(engine.aggregation_of(v))};")
-        out.append(f"    DEFAULT := {fmt(v.default).lower()}{' | NC' if v.lock_previous else ''};")
-        if v.lock_range:
+            out.append(f"    ACCU : {_fuzzylite_norm(engine.aggregation_of(o))};")
+        out.append(f"    DEFAULT := {fmt(o.default).lower()}{' | NC' if o.lock_previous else ''};")
+        if o.lock_range:
             out.append("    LOCK : RANGE;")
         out += ["END_DEFUZZIFY", ""]
     out.append("RULEBLOCK rules")
