@@ -212,7 +212,7 @@ class Engine:
         """ "sugeno" if every output is Takagi-Sugeno, else "mamdani"."""
         return "sugeno" if all(o.is_sugeno for o in self.outputs) else "mamdani"
 
-    def aggregation_of(self, o: OutputVariable):
+    def aggregation_of(self, o: OutputVariable) -> _norms.Norm:
         """The norm that accumulates output `o`: its own, else the engine's."""
         return o.aggregation or self.aggregation
 

@@ -28,6 +28,7 @@ evaluate: disabled components, term heights other than 1, activation methods oth
 from __future__ import annotations
 
 import math
+from typing import NoReturn
 
 from . import dialects as _dialects
 from .engine import Engine
@@ -91,7 +92,7 @@ def _components(text: str, path) -> list[_Component]:
     return out
 
 
-def _fail(message, line, path):
+def _fail(message, line, path) -> NoReturn:
     raise FileFormatError(message, line, path)
 
 
@@ -142,7 +143,9 @@ def loads_fll(text: str, *, path: str | None = None, errors: list | None = None)
     """Build an engine from FLL text. With `errors`, bad rules are collected and skipped."""
     components = _components(text.lstrip("\ufeff"), path)
     name, description = "engine", ""
-    inputs, outputs, blocks = [], [], []
+    inputs: list[_Component] = []
+    outputs: list[_Component] = []
+    blocks: list[_Component] = []
     for c in components:
         if c.key == "Engine":
             name = c.name or name
@@ -262,10 +265,12 @@ def _output(c: _Component, path, n_inputs: int, notes) -> OutputVariable:
         ("lock-valid", "lock_previous"),
     ):
         if key in found:
-            flags[attr] = _boolean(*found[key], path)
+            value, n = found[key]
+            flags[attr] = _boolean(value, n, path)
     default = math.nan
     if "default" in found:
-        default = _number(*found["default"], path)
+        value, n = found["default"]
+        default = _number(value, n, path)
     try:
         return OutputVariable(
             c.name,
@@ -297,8 +302,8 @@ def dumps_fll(engine: Engine) -> str:
             "  lock-range: false",
         ]
         out += [f"  term: {_term_text(t)}" for t in v.terms]
-    for v in engine.outputs:
-        out += _output_text(engine, v)
+    for o in engine.outputs:
+        out += _output_text(engine, o)
     out += [
         "RuleBlock: rules",
         "  enabled: true",
@@ -335,16 +340,16 @@ def _output_text(engine: Engine, v: OutputVariable) -> list[str]:
                 "it; give the output an aggregation"
             )
         norm = v.aggregation
-        aggregation = "none" if norm is None or norm.name == "sum" else norm
+        if norm is not None and norm.name == "sum":
+            norm = None  # fuzzylite sums a weighted output's activations when it names none
         kind = "Tsukamoto" if v.tsukamoto else "TakagiSugeno"
         defuzzifier = f"{_DEFUZZIFIER_CLASS[v.defuzzifier]} {kind}"
     else:
-        aggregation = engine.aggregation_of(v)
+        norm = engine.aggregation_of(v)
         defuzzifier = _DEFUZZIFIER_CLASS[v.defuzzifier]
         if v.resolution is not None:
             defuzzifier += f" {v.resolution}"
-    if aggregation != "none":
-        aggregation = _dialects.FUZZYLITE_NORM_CLASS[aggregation.name]
+    aggregation = "none" if norm is None else _dialects.FUZZYLITE_NORM_CLASS[norm.name]
     lines = [
         f"OutputVariable: {v.name}",
         "  enabled: true",
