@@ -31,7 +31,7 @@ from .errors import DefinitionError, ExportError, FileFormatError, FKBSError, Te
 from .fcl import fmt, fuzzylite_linear
 from .formula import Formula
 from .rules import And, Consequent, Not, Or, Proposition, Rule
-from .variables import InputVariable, OutputVariable
+from .variables import InputVariable, OutputVariable, Variable
 
 # MATLAB name -> (term kind, parameter order as indices into MATLAB's vector)
 _MF_IN = {
@@ -63,7 +63,12 @@ _MF_FUZZYLITE = {
 _MF_OUT = {kind: (name, order) for name, (kind, order) in _MF_IN.items()}
 _MF_OUT_FUZZYLITE = {**_MF_OUT, **{kind: (name, None) for name, (kind, _) in _MF_FUZZYLITE.items()}}
 # fuzzylite's hedges, in the fraction of a term number
-_HEDGE_CODES = {0.01: ("seldom",), 0.05: ("somewhat",), 0.2: ("very",), 0.3: ("extremely",)}
+_HEDGE_CODES: dict[float, tuple[str, ...]] = {
+    0.01: ("seldom",),
+    0.05: ("somewhat",),
+    0.2: ("very",),
+    0.3: ("extremely",),
+}
 _HEDGE_CODES[0.4] = ("very", "very")
 _HEDGE_OF = {v: k for k, v in _HEDGE_CODES.items()}
 _ANY = 0.99
@@ -240,7 +245,7 @@ def loads_fis(text: str, *, path: str | None = None, errors: list | None = None)
     def variables(prefix, count_key, n_inputs=0):
         count_raw, count_line = get(system, count_key, sys_line)
         count = _count(count_raw, count_key, count_line, path)
-        out = []
+        out: list[Variable] = []  # inputs or outputs, as `prefix` says
         for i in range(1, count + 1):
             sec = by_name.get(f"{prefix}{i}")
             if sec is None:
@@ -269,7 +274,10 @@ def loads_fis(text: str, *, path: str | None = None, errors: list | None = None)
                     count = len(lines)
                 else:
                     notes.append(f"{raw_name}: NumMFs={count}; the MF lines after it are ignored")
-            terms = [term(*lines[j - 1], j, n_inputs) for j in range(1, count + 1)]
+            terms = [
+                term(mf_raw, mf_line, j, n_inputs)
+                for j, (mf_raw, mf_line) in enumerate(lines[:count], start=1)
+            ]
             # a rule's term number reaches that term in MATLAB; in fuzzylite, the first of its name
             names = [t.name for t in terms]
             reach[vname] = [names.index(n) if fuzzylite else k for k, n in enumerate(names)]
