@@ -48,6 +48,7 @@ def sample_space(
         return {}
     axes = [_axis(v) for v in engine.inputs]
     total = math.prod(len(a) for a in axes)
+    cols: np.ndarray | list[np.ndarray]  # one column of values per input
     if total <= max_points:
         grid = np.array(list(itertools.product(*axes))) if len(axes) > 1 else axes[0][:, None]
         cols = grid.T
@@ -88,21 +89,21 @@ def lint(engine: Engine, load_errors=()) -> list[Finding]:
                 findings.append(
                     Finding("info", "unused-term", f"term {v.name}.{t.name} is used by no rule")
                 )
-    for v in engine.outputs:
-        if not any(var == v.name for var, _ in used_out):
+    for o in engine.outputs:
+        if not any(var == o.name for var, _ in used_out):
             findings.append(
                 Finding(
                     "warning",
                     "unused-output",
-                    f"output {v.name!r} is concluded by no rule (always default)",
+                    f"output {o.name!r} is concluded by no rule (always default)",
                 )
             )
             continue
-        for t in v.terms:
-            if (v.name, t.name) not in used_out:
+        for t in o.terms:
+            if (o.name, t.name) not in used_out:
                 findings.append(
                     Finding(
-                        "info", "unused-term", f"term {v.name}.{t.name} is concluded by no rule"
+                        "info", "unused-term", f"term {o.name}.{t.name} is concluded by no rule"
                     )
                 )
 
@@ -161,8 +162,8 @@ def lint(engine: Engine, load_errors=()) -> list[Finding]:
                 f"e.g. {ex}",
             )
         )
-    for v in engine.outputs:
-        idx = [i for i, r in enumerate(rules) if any(c.variable == v.name for c in r.consequents)]
+    for o in engine.outputs:
+        idx = [i for i, r in enumerate(rules) if any(c.variable == o.name for c in r.consequents)]
         if not idx:
             continue
         gap = ~(S[:, idx] > 0).any(axis=1) & ~none
@@ -172,7 +173,7 @@ def lint(engine: Engine, load_errors=()) -> list[Finding]:
                 Finding(
                     "warning",
                     "coverage-gap",
-                    f"output {v.name!r} gets its default on {int(gap.sum())} of {n} sample points "
+                    f"output {o.name!r} gets its default on {int(gap.sum())} of {n} sample points "
                     f"({gap.mean():.1%}) where other rules fire, e.g. {ex}",
                 )
             )
