@@ -60,11 +60,11 @@ def to_skfuzzy(engine: Engine, input_points: int = 101, output_points: int = 101
         for t in v.terms:
             a[t.name] = _sk_mf(fuzz, t, a.universe)
         ants[v.name] = a
-    for v in engine.outputs:
-        c = ctrl.Consequent(np.linspace(v.minimum, v.maximum, output_points), v.name, v.defuzzifier)
-        for t in v.terms:
+    for o in engine.outputs:
+        c = ctrl.Consequent(np.linspace(o.minimum, o.maximum, output_points), o.name, o.defuzzifier)
+        for t in o.terms:
             c[t.name] = _sk_mf(fuzz, t, c.universe)
-        cons[v.name] = c
+        cons[o.name] = c
 
     def expr(node):
         if isinstance(node, Proposition):
@@ -152,7 +152,10 @@ def to_pyfuzzylite(engine: Engine, resolution: int = 100):
 
     def text(node):
         if isinstance(node, Proposition):
-            return " ".join([node.variable, "is", *node.hedges, node.term])
+            # `x is any` has no term, as in the FLL writer
+            return " ".join(
+                [node.variable, "is", *node.hedges, *([node.term] if node.term else [])]
+            )
         if isinstance(node, Not):
             raise ValueError("pyfuzzylite has no NOT over a compound antecedent")
         word = " and " if isinstance(node, And) else " or "
