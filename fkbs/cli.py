@@ -84,7 +84,7 @@ def _evaluate_csv(engine, args, out) -> int:
                     f"{args.csv}: missing column(s) {', '.join(missing)}; inputs are "
                     f"{', '.join(names)}"
                 )
-            cols = {n: [] for n in names}
+            cols: dict[str, list[float]] = {n: [] for n in names}
             for row in reader:
                 for n in names:
                     try:
