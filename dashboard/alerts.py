@@ -18,6 +18,7 @@ from dashboard.access import wards_of
 from dashboard.models import Alert, WardMembership
 from robot import events
 from robot.cognition.learning import learn_from_feedback
+from robot.knowledge.rule_bases import rule_texts
 from robot.models import Decision, Ward
 from robot.task_queue import enqueue_later
 
@@ -32,17 +33,11 @@ class AlertError(ValueError):
 
 def reason_for(decision: Decision) -> str:
     """Why the robot called, in words, from the rules that fired for calling."""
-    calling = sorted(
-        (
-            r
-            for r in decision.rule_strengths
-            if r["strength"] > 0 and "nurse_call IS yes" in r["text"]
-        ),
-        key=lambda r: -r["strength"],
-    )
+    texts = rule_texts(decision.rule_base_id)
     because = "; ".join(
-        f"{r['text'].split(' THEN ')[0].removeprefix('IF ')} ({r['strength']:.2f})"
-        for r in calling[:2]
+        f"{texts[r['rule'] - 1].split(' THEN ')[0].removeprefix('IF ')} ({r['strength']:.2f})"
+        for r in decision.reasons.get("call", [])[:2]
+        if 0 < r["rule"] <= len(texts)
     )
     valence = decision.perception.get("valence")
     felt = "emotion not read" if valence is None else f"emotion {valence:+.2f}"

@@ -5,7 +5,7 @@ from django.contrib import messages
 from django.db.models import Avg, Count, Exists, FloatField, OuterRef, Q, Subquery
 from django.db.models.fields.json import KT
 from django.db.models.functions import Cast
-from django.http import FileResponse, HttpResponse, JsonResponse
+from django.http import FileResponse, Http404, HttpResponse, JsonResponse, StreamingHttpResponse
 from django.shortcuts import get_object_or_404, redirect, render
 from django.urls import reverse
 from django.utils import timezone
@@ -16,12 +16,22 @@ from django.views.decorators.http import require_POST
 
 from dashboard import alerts, reports
 from dashboard.access import patients_of, requires, robots_of, wards_of
-from dashboard.exports import fhir_bundle, safe_cell, write_alerts, write_decisions
+from dashboard.exports import (
+    BULK_TYPES,
+    alert_rows,
+    bulk_lines,
+    bulk_manifest,
+    decision_rows,
+    episode_rows,
+    fhir_bundle_chunks,
+    minute_rows,
+    safe_cell,
+)
 from dashboard.forms import PatientForm, SurveyForm
 from dashboard.models import Alert, Survey
 from dashboard.timeline import moment, timeline
 from robot.link import commands
-from robot.models import Decision, Observation, RobotSession, Visit
+from robot.models import Decision, Episode, MinuteRollup, Observation, RobotSession, Visit
 
 
 @requires("robot.view_ward")
@@ -399,8 +409,8 @@ def patient_report(request, pk):
     )
 
 
-def _export_filters(request, rows):
-    """Rows of the person's wards, narrowed by ``ward`` and ``patient`` ids when given."""
+def _patients_for_export(request):
+    """The person's wards' patients, narrowed by ``ward`` and ``patient`` ids when given."""
     patients = patients_of(request.user)
     for name in ("ward", "patient"):
         value = request.GET.get(name, "")
@@ -408,31 +418,46 @@ def _export_filters(request, rows):
             raise reports.PeriodError(f"“{name}” must be a number, not {value!r}.")
         if value:
             patients = patients.filter(**{"ward_id" if name == "ward" else "pk": int(value)})
-    return rows.filter(patient__in=patients)
+    return patients
 
 
-def _csv_export(request, rows, time_field: str, name: str, write):
+def _export_filters(request, rows):
+    """Rows of the person's wards, narrowed by ``ward`` and ``patient`` ids when given."""
+    return rows.filter(patient__in=_patients_for_export(request))
+
+
+def _csv_export(request, rows, time_field: str, name: str, lines):
+    """Stream the rows of the period asked for as CSV: it starts at once, whatever its size."""
     try:
         period = reports.parse_period(request.GET, default_days=30)
         rows = _export_filters(request, rows)
     except reports.PeriodError as error:
         return HttpResponse(str(error), status=400, content_type="text/plain; charset=utf-8")
     rows = rows.filter(**{f"{time_field}__gte": period.start, f"{time_field}__lt": period.end})
-    response = HttpResponse(content_type="text/csv; charset=utf-8")
+    response = StreamingHttpResponse(lines(rows), content_type="text/csv; charset=utf-8")
     filename = f"rna-{name}-{period.first_day}-to-{period.last_day}.csv"
     response["Content-Disposition"] = f'attachment; filename="{filename}"'
-    write(response, rows)
     return response
 
 
 @requires("robot.view_decision")
 def decisions_csv(request):
-    return _csv_export(request, Decision.objects.all(), "ts", "decisions", write_decisions)
+    return _csv_export(request, Decision.objects.all(), "ts", "decisions", decision_rows)
+
+
+@requires("robot.view_decision")
+def episodes_csv(request):
+    return _csv_export(request, Episode.objects.all(), "started_at", "episodes", episode_rows)
+
+
+@requires("robot.view_decision")
+def minutes_csv(request):
+    return _csv_export(request, MinuteRollup.objects.all(), "minute", "minutes", minute_rows)
 
 
 @requires("dashboard.view_alert")
 def alerts_csv(request):
-    return _csv_export(request, Alert.objects.all(), "raised_at", "alerts", write_alerts)
+    return _csv_export(request, Alert.objects.all(), "raised_at", "alerts", alert_rows)
 
 
 @requires("robot.view_observation")
@@ -442,9 +467,44 @@ def patient_fhir(request, pk):
         period = reports.parse_period(request.GET, default_days=30)
     except reports.PeriodError as error:
         return JsonResponse({"error": str(error)}, status=400)
-    response = HttpResponse(
-        fhir_bundle(patient, period.start, period.end), content_type="application/fhir+json"
+    response = StreamingHttpResponse(
+        fhir_bundle_chunks(patient, period.start, period.end),
+        content_type="application/fhir+json",
     )
     filename = f"rna-{patient.hospital_id}-{period.first_day}-to-{period.last_day}.fhir.json"
     response["Content-Disposition"] = f'attachment; filename="{filename}"'
+    return response
+
+
+@requires("robot.view_observation")
+def fhir_bulk_manifest(request):
+    """FHIR Bulk Data: where the export's NDJSON file of each resource type is, for the
+    period and the wards or patient asked for (``from``, ``to``, ``ward``, ``patient``)."""
+    try:
+        reports.parse_period(request.GET, default_days=30)
+        _patients_for_export(request)
+    except reports.PeriodError as error:
+        return JsonResponse({"error": str(error)}, status=400)
+    query = request.GET.urlencode()
+
+    def output_url(kind: str) -> str:
+        url = reverse("dashboard-fhir-bulk-file", args=[kind])
+        return request.build_absolute_uri(f"{url}?{query}" if query else url)
+
+    return JsonResponse(bulk_manifest(request.build_absolute_uri(), output_url, timezone.now()))
+
+
+@requires("robot.view_observation")
+def fhir_bulk_file(request, kind):
+    """One resource type's NDJSON, streamed, each line a validated FHIR R5 resource."""
+    if kind not in BULK_TYPES:
+        raise Http404(f"No such resource type in the export: {kind}")
+    try:
+        period = reports.parse_period(request.GET, default_days=30)
+        patients = _patients_for_export(request)
+    except reports.PeriodError as error:
+        return HttpResponse(str(error), status=400, content_type="text/plain; charset=utf-8")
+    lines = bulk_lines(kind, patients, period.start, period.end)
+    response = StreamingHttpResponse(lines, content_type="application/fhir+ndjson")
+    response["Content-Disposition"] = f'attachment; filename="{kind}.ndjson"'
     return response

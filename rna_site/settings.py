@@ -257,6 +257,9 @@ ROBOT_CLOCK_BEHIND_S = env_int("RNA_CLOCK_BEHIND_S", 30, minimum=0)
 ALERT_ESCALATE_AFTER_S = env_int("RNA_ALERT_ESCALATE_AFTER_S", 120, minimum=10)
 # Frames kept in a visit's recording (consenting patients only) are deleted after this many days.
 RECORDING_RETENTION_DAYS = env_int("RNA_RECORDING_RETENTION_DAYS", 30, minimum=1)
+# Per-frame records (readings, the decision's trace) are kept this long; behaviour changes,
+# episodes and per-minute rollups for good (robot.history).
+RAW_RETENTION_HOURS = env_int("RNA_RAW_RETENTION_HOURS", 72, minimum=1)
 # FHIR exports: the code system of RNA's own codes, and the hospital's patient identifiers.
 FHIR_SYSTEM = env_str("RNA_FHIR_SYSTEM", "urn:rna")
 FHIR_HOSPITAL_ID_SYSTEM = env_str("RNA_FHIR_HOSPITAL_ID_SYSTEM", "urn:rna:hospital-id")

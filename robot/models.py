@@ -287,6 +287,13 @@ class Observation(models.Model):
                 condition=models.Q(status="pending"),
                 name="observation_pending_by_visit",
             ),
+            # Recorded frames are few among a month of observations: find them without a scan.
+            models.Index(
+                fields=["visit", "ts"],
+                condition=~models.Q(frame=""),
+                name="observation_recorded_by_visit",
+            ),
+            models.Index(fields=["ts"], name="observation_by_ts"),
         ]
         permissions = [("view_recording", "Can see and play the recorded frames of visits")]
         constraints = [
@@ -456,6 +463,14 @@ class VisitState(models.Model):
     served_at = models.DateTimeField(
         null=True, blank=True, help_text="When a worker last decided a frame of the visit."
     )
+    episode = models.ForeignKey(
+        "Episode",
+        on_delete=models.SET_NULL,
+        null=True,
+        blank=True,
+        related_name="+",
+        help_text="The visit's episode the next decision may extend.",
+    )
 
     class Meta:
         indexes = [models.Index(fields=["served_at"])]
@@ -501,10 +516,119 @@ class Decision(models.Model):
 
     class Meta:
         ordering = ["-ts"]
-        indexes = [models.Index(fields=["patient", "-ts"])]
+        indexes = [
+            models.Index(fields=["patient", "-ts"]),
+            # The admin's list and the history's purge walk decisions by time.
+            models.Index(fields=["ts"], name="decision_by_ts"),
+        ]
 
     def __str__(self) -> str:
         return f"decision {self.pk} for {self.patient.full_name} at {self.ts:%H:%M:%S}"
+
+
+class Episode(models.Model):
+    """A contiguous span of one visit in one emotion state and one behaviour, kept for good.
+
+    Kept up to date as decisions come (robot.history): a nurse reads a visit as a few episodes
+    ("distressed, calling, 40 s") rather than as thousands of per-frame decisions, and they
+    stay when the per-frame records are gone.
+    """
+
+    visit = models.ForeignKey(Visit, on_delete=models.PROTECT, related_name="episodes")
+    patient = models.ForeignKey(Patient, on_delete=models.PROTECT, related_name="episodes")
+    started_at = models.DateTimeField()
+    ended_at = models.DateTimeField()
+    mood = models.CharField(max_length=12, help_text="distressed, calm, content or not read")
+    actions = models.JSONField(default=list, help_text="Actions in force: call_nurses, ...")
+    expression = models.CharField(max_length=10)
+    frames = models.PositiveIntegerField(default=1)
+    valence_sum = models.FloatField(default=0.0, help_text="Sum of the frames' valences.")
+    valence_frames = models.PositiveIntegerField(default=0, help_text="Frames with a valence.")
+    valence_min = models.FloatField(null=True, blank=True)
+    valence_max = models.FloatField(null=True, blank=True)
+    call_max = models.FloatField(default=0.0, help_text="The highest C for calling.")
+    calls = models.PositiveIntegerField(default=0, help_text="Calls that started in it.")
+    reasons = models.JSONField(
+        default=dict, help_text="Rule number -> frames in which it fired for calling."
+    )
+    first_decision = models.ForeignKey(
+        "Decision", on_delete=models.SET_NULL, null=True, blank=True, related_name="+"
+    )
+
+    class Meta:
+        ordering = ["-started_at"]
+        indexes = [
+            models.Index(fields=["patient", "-started_at"]),
+            models.Index(fields=["patient", "ended_at"]),
+        ]
+
+    def __str__(self) -> str:
+        return f"{self.mood} episode of {self.patient} from {self.started_at:%Y-%m-%d %H:%M:%S}"
+
+    @property
+    def valence_mean(self) -> float | None:
+        return self.valence_sum / self.valence_frames if self.valence_frames else None
+
+    @property
+    def peak_valence(self) -> float | None:
+        """The most telling valence: the lowest when distressed, else the highest."""
+        return self.valence_min if self.mood == "distressed" else self.valence_max
+
+
+class MinuteRollup(models.Model):
+    """One patient's minute, kept for good once its per-frame records are gone: how many frames,
+    in what emotion state, what each modality read, how strongly each behaviour was asked for,
+    what was missing, what was called."""
+
+    patient = models.ForeignKey(Patient, on_delete=models.PROTECT, related_name="minutes")
+    minute = models.DateTimeField(help_text="The minute's start.")
+    frames = models.PositiveIntegerField()
+    # mood -> frames
+    moods = models.JSONField(default=dict)
+    valence_mean = models.FloatField(null=True, blank=True)
+    valence_min = models.FloatField(null=True, blank=True)
+    valence_max = models.FloatField(null=True, blank=True)
+    # reading -> [mean, min, max, frames]: sound, head, each modality's negative share
+    readings = models.JSONField(default=dict)
+    # behaviour -> [mean C, max C]
+    appraisal = models.JSONField(default=dict)
+    # action or "smile" -> frames it was in force
+    behaviour = models.JSONField(default=dict)
+    # input -> frames it was not measured
+    missing = models.JSONField(default=dict)
+    calls = models.PositiveIntegerField(default=0)
+
+    class Meta:
+        ordering = ["minute"]
+        constraints = [
+            models.UniqueConstraint(fields=["patient", "minute"], name="one_rollup_per_minute")
+        ]
+
+    def __str__(self) -> str:
+        return f"{self.patient} at {self.minute:%Y-%m-%d %H:%M}"
+
+
+class HistoryHold(models.Model):
+    """A window of raw history that must stay while someone works on it (a replay running):
+    the purge passes over its observations until it is released or expires."""
+
+    start = models.DateTimeField()
+    end = models.DateTimeField()
+    expires_at = models.DateTimeField()
+    reason = models.CharField(max_length=200)
+
+    def __str__(self) -> str:
+        return f"hold {self.start:%Y-%m-%d %H:%M} to {self.end:%Y-%m-%d %H:%M}: {self.reason}"
+
+
+class HistoryMark(models.Model):
+    """How far the history's periodic work has got (robot.history): e.g. the minutes rolled up."""
+
+    name = models.CharField(max_length=32, unique=True)
+    at = models.DateTimeField()
+
+    def __str__(self) -> str:
+        return f"{self.name} up to {self.at}"
 
 
 class PerceptionModel(models.Model):

@@ -30,7 +30,7 @@ from django.conf import settings
 from django.db import DatabaseError, transaction
 from django.utils import timezone
 
-from robot import claim, events
+from robot import claim, events, history
 from robot.behaviour import actions, approach
 from robot.cognition import step
 from robot.cognition.step import Knowledge, Percept, VisitState
@@ -145,7 +145,11 @@ def decide(observation_id: int, perceived: Perceived | None = None) -> Decision 
             return observation.decision
         if observation.status != Observation.Status.PENDING:
             return None
-        memory, _ = VisitMemory.objects.select_for_update().get_or_create(visit=observation.visit)
+        memory, _ = (
+            VisitMemory.objects.select_related("episode")
+            .select_for_update(of=("self",))
+            .get_or_create(visit=observation.visit)
+        )
         if memory.last_ts is not None and observation.ts < memory.last_ts:
             refuse(observation, f"older than an observation already applied ({memory.last_ts})")
             claim.served(memory)
@@ -176,25 +180,15 @@ def _store(observation: Observation, memory: VisitMemory, perceived: Perceived |
     memory.last_ts = observation.ts
     memory.served_at = timezone.now()
     memory.save(update_fields=["state", "perception", "last_ts", "served_at"])
+    record = outcome.record()
+    record["perception"] = {**record["perception"], **(perceived.summary() if perceived else {})}
     decision = Decision.objects.create(
         observation=observation,
         visit=visit,
         patient=patient,
         robot=observation.robot,
         ts=observation.ts,
-        inputs=outcome.inputs,
-        perception={**outcome.perception, **(perceived.summary() if perceived else {})},
-        memberships=outcome.memberships,
-        rule_strengths=outcome.rule_strengths,
-        reasons=outcome.reasons,
-        proposals=outcome.proposals,
-        weights=outcome.weights,
-        appraisal=outcome.appraisal,
-        affect=outcome.affect,
-        actions=outcome.actions,
-        expression=outcome.expression,
-        call_raised=outcome.call_raised,
-        changes=outcome.changes,
+        **record,
         rule_base_id=knowledge.rule_base.version_id,
         weight_profile=profile,
         weight_revision=profile.revision,
@@ -202,4 +196,5 @@ def _store(observation: Observation, memory: VisitMemory, perceived: Perceived |
     )
     Observation.objects.filter(pk=observation.pk).update(status=Observation.Status.DECIDED)
     observation.status = Observation.Status.DECIDED
+    history.extend_episode(memory, decision)
     return decision

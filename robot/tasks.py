@@ -7,7 +7,7 @@ from celery import shared_task
 from django.db import DatabaseError
 from django.utils import timezone
 
-from robot import pipeline
+from robot import history, pipeline
 from robot.behaviour.recording import purge_expired
 from robot.recovery import requeue_stranded
 from robot.task_queue import enqueue
@@ -64,3 +64,9 @@ def requeue_stranded_observations() -> int:
 def purge_recordings() -> int:
     """Delete recorded frames past the retention period (run daily, e.g. by celery beat)."""
     return purge_expired()
+
+
+@shared_task(name="robot.keep_history")
+def keep_history() -> dict:
+    """Roll the settled minutes up and remove raw records past retention (celery beat)."""
+    return history.keep_history()

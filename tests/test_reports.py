@@ -12,7 +12,7 @@ from fhir.resources.bundle import Bundle
 from dashboard import alerts, reports
 from dashboard.models import Alert, Survey
 from robot.events import mood_of
-from robot.models import Decision, Patient, Robot, Visit, Ward
+from robot.models import Decision, Episode, Patient, Robot, Visit, Ward
 from tests.cognition import START, stream
 
 pytestmark = pytest.mark.django_db
@@ -98,9 +98,16 @@ def test_a_period_that_cannot_be_read_is_explained_and_the_last_week_shown(clien
         reports.parse_period({"from": "2020-01-01", "to": "2026-12-01"})
 
 
+def _body(response) -> bytes:
+    """What the browser receives, streamed or not."""
+    if response.streaming:
+        return b"".join(response.streaming_content)
+    return response.content
+
+
 def _csv(response) -> list[dict]:
     assert response["Content-Type"] == "text/csv; charset=utf-8"
-    return list(csv.DictReader(io.StringIO(response.content.decode())))
+    return list(csv.DictReader(io.StringIO(_body(response).decode())))
 
 
 def _another_wards_decision(baseline):
@@ -147,24 +154,31 @@ def test_an_export_with_a_bad_filter_says_what_is_wrong(client, nurse, patient):
     client.force_login(nurse)
     response = client.get(reverse("dashboard-alerts-csv"), {"ward": "three"})
     assert response.status_code == 400
-    assert response.content.decode() == "“ward” must be a number, not 'three'."
+    assert _body(response).decode() == "“ward” must be a number, not 'three'."
 
 
-def test_the_fhir_bundle_parses_back_with_every_reading_and_survey(client, nurse, history):
+def test_the_fhir_bundle_parses_back_with_every_episode_and_survey(client, nurse, history):
     client.force_login(nurse)
     response = client.get(reverse("dashboard-patient-fhir", args=[history.pk]), PERIOD)
     assert response["Content-Type"] == "application/fhir+json"
-    bundle = Bundle.model_validate_json(response.content)
+    assert response.streaming
+    content = _body(response)
+    bundle = Bundle.model_validate_json(content)
     resources = [entry.resource for entry in bundle.entry]
     by_url = {entry.fullUrl: entry.resource for entry in bundle.entry}
     observations = [r for r in resources if r.get_resource_type() == "Observation"]
-    assert len(observations) == Decision.objects.filter(patient=history).count()
-    first = Decision.objects.filter(patient=history).order_by("ts").first()
-    reading = observations[0]
-    assert reading.effectiveDateTime == first.ts
-    assert reading.valueCodeableConcept.text == mood_of(first.perception["valence"])
+    # The emotion state per episode, not per frame.
+    episodes = list(Episode.objects.filter(patient=history).order_by("started_at"))
+    assert len(observations) == len(episodes) < Decision.objects.filter(patient=history).count()
+    reading, first = observations[0], episodes[0]
+    assert (reading.effectivePeriod.start, reading.effectivePeriod.end) == (
+        first.started_at,
+        first.ended_at,
+    )
+    assert reading.valueCodeableConcept.text == first.mood
     components = {c.code.coding[0].code: c.valueQuantity.value for c in reading.component}
-    assert float(components["valence"]) == pytest.approx(first.perception["valence"], abs=1e-6)
+    assert float(components["valence-mean"]) == pytest.approx(first.valence_mean, abs=1e-6)
+    assert int(components["frames"]) == first.frames
     assert by_url[reading.subject.reference].identifier[0].value == history.hospital_id
     assert by_url[reading.device.reference].serialNumber == "D2-0001"
     (answers,) = [r for r in resources if r.get_resource_type() == "QuestionnaireResponse"]
@@ -174,7 +188,7 @@ def test_the_fhir_bundle_parses_back_with_every_reading_and_survey(client, nurse
         "poor",
     )
     assert rated["comment"].valueString.startswith("=HYPERLINK")
-    assert json.loads(response.content)["type"] == "collection"
+    assert json.loads(content)["type"] == "collection"
 
 
 def test_nobody_exports_another_wards_patient(client, nurse, baseline):

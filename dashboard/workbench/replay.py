@@ -48,14 +48,15 @@ def replay(
             knowledge_of[ward_id] = Knowledge(rule_base, facts(ward_id))
         weights = Weights(**observation.decision.weights)
         outcome, state = step.decide(Percept.of(observation), state, knowledge_of[ward_id], weights)
+        record = outcome.record()
         yield {
             "observation": observation.pk,
             "visit": visit_id,
             "ts": observation.ts,
-            "appraisal": outcome.appraisal,
-            "actions": outcome.actions,
-            "expression": outcome.expression,
-            "call_raised": outcome.call_raised,
+            "appraisal": record["appraisal"],
+            "actions": record["actions"],
+            "expression": record["expression"],
+            "call_raised": record["call_raised"],
         }
         if progress and count % PROGRESS_EVERY == 0:
             progress(count)

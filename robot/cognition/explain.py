@@ -1,5 +1,6 @@
 """A decision in words, from its record alone (so old decisions explain themselves too)."""
 
+from robot.knowledge.rule_bases import rule_texts
 from robot.link.clock import describe
 
 BEHAVIOUR_WORDS = {"call": "Call the nurses", "record": "Record the data", "smile": "Smile"}
@@ -10,8 +11,11 @@ def explain(decision) -> list[str]:
     lines = [_inputs_line(decision.inputs)]
     fired = [r for r in decision.rule_strengths if r["strength"] > 0]
     if fired:
+        texts = rule_texts(decision.rule_base_id)
         for rule in sorted(fired, key=lambda r: -r["strength"]):
-            lines.append(f"Rule {rule['rule']} fired at {rule['strength']:.2f}: {rule['text']}")
+            # Decisions stored before the texts were left to the rule base carry their own.
+            text = rule.get("text") or _nth(texts, rule["rule"])
+            lines.append(f"Rule {rule['rule']} fired at {rule['strength']:.2f}: {text}")
     else:
         lines.append("No rule fired; the fuzzy outputs took their defaults.")
     weights = decision.weights
@@ -28,6 +32,10 @@ def explain(decision) -> list[str]:
     if clock:
         lines.append(clock)
     return lines
+
+
+def _nth(texts: list[str], number: int) -> str:
+    return texts[number - 1] if 0 < number <= len(texts) else f"rule {number}"
 
 
 def _clock_line(decision) -> str | None:

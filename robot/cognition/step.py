@@ -22,6 +22,7 @@ from robot.cognition.emotion_appraisal import EmotionAppraisal
 from robot.knowledge.inputs import fuzzy_inputs
 from robot.knowledge.rule_bases import BEHAVIOUR_OUTPUTS, CompiledRuleBase
 from robot.perception.fusion import FusedEmotion, PerceptionError, choose_estimates, fuse
+from robot.precision import compact
 
 logger = logging.getLogger(__name__)
 
@@ -107,6 +108,27 @@ class Outcome:
     def call_raised(self) -> bool:
         return self.changes.get("call") == "started"
 
+    def record(self) -> dict:
+        """The decision as it is stored: numbers to seven significant digits (a month of a
+        ward's decisions is kept), the robot's affect without the appraisal's levels (they are
+        X_EA), the rules' strengths without their text (the rule-base version has it). Live
+        decisions and replay compare these, so they agree to the digit."""
+        return {
+            "inputs": compact(self.inputs),
+            "perception": compact(self.perception),
+            "memberships": compact(self.memberships),
+            "rule_strengths": compact(self.rule_strengths),
+            "reasons": compact(self.reasons),
+            "proposals": compact(self.proposals),
+            "weights": self.weights,
+            "appraisal": compact(self.appraisal),
+            "affect": compact({k: v for k, v in self.affect.items() if k != "levels"}),
+            "actions": self.actions,
+            "expression": self.expression,
+            "changes": self.changes,
+            "call_raised": self.call_raised,
+        }
+
 
 def fused_emotion(emotions: Mapping[str, Any]) -> FusedEmotion:
     """The modalities' estimates fused; a bad estimate is kept out, not allowed to stop the
@@ -157,10 +179,8 @@ def decide(
         perception=fused.as_dict(),
         memberships=result.memberships,
         rule_strengths=[
-            {"rule": number, "text": text, "strength": strength}
-            for number, (text, strength) in enumerate(
-                zip(result.rules, result.strengths, strict=True), start=1
-            )
+            {"rule": number, "strength": strength}
+            for number, strength in enumerate(result.strengths, start=1)
         ],
         reasons=rule_base.reasons(result.memberships, result.strengths),
         proposals={"ea": x_ea, "fkbs": x_fkbs, "p": x_p},

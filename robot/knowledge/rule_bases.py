@@ -5,6 +5,7 @@ decision, whether another version has been activated since, so workers follow an
 expert's activation without a restart.
 """
 
+import functools
 import threading
 from dataclasses import dataclass
 from pathlib import Path
@@ -122,6 +123,19 @@ def active_rule_base() -> CompiledRuleBase:
             fcl = RuleBaseVersion.objects.values_list("fcl", flat=True).get(pk=version_id)
             _cache = compile_rule_base(fcl, version_id)
         return _cache
+
+
+def rule_texts(version_id: int | None) -> list[str]:
+    """The rules' texts of a stored version, in order."""
+    if version_id is None:
+        return []
+    fcl = RuleBaseVersion.objects.filter(pk=version_id).values_list("fcl", flat=True).first()
+    return [] if fcl is None else list(_texts_of(fcl))
+
+
+@functools.lru_cache(maxsize=32)
+def _texts_of(fcl: str) -> tuple[str, ...]:
+    return tuple(rule.text for rule in compile_rule_base(fcl).engine.rules)
 
 
 @transaction.atomic

@@ -42,6 +42,7 @@ from robot.perception.vision import (
     find_faces,
     read_expressions,
 )
+from robot.precision import compact
 
 logger = logging.getLogger(__name__)
 
@@ -176,7 +177,10 @@ def perceive_batch(items: list[tuple[Observation, dict | None]]) -> list[Perceiv
                 found, environment={**found.environment, voice.SPEECH_FEATURES: features}
             )
         earlier = [(when, reading) for when, reading in frames if when < observation.ts]
-        perceived.append(in_context(found, observation, earlier, recent_levels))
+        read = in_context(found, observation, earlier, recent_levels)
+        # Stored with the observation: kept to the digits RNA keeps.
+        estimates = {name: compact(getattr(read, name)) for name in ("face", "speech", "gesture")}
+        perceived.append(replace(read, **estimates))
     return perceived
 
 
