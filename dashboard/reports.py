@@ -14,6 +14,7 @@ from django.db.models.fields.json import KT
 from django.db.models.functions import Cast, TruncDate
 from django.utils import timezone
 
+from dashboard import timefmt
 from dashboard.models import Alert
 from robot.models import Decision
 
@@ -57,10 +58,10 @@ def parse_period(params, default_days: int = 7) -> Period:
         text = (params.get(name) or "").strip()
         if not text:
             return default
-        try:
-            return datetime.date.fromisoformat(text)
-        except ValueError:
-            raise PeriodError(f"“{name}” must be a date like 2026-12-31, not {text!r}.") from None
+        parsed = timefmt.parse_day(text)
+        if parsed is None:
+            raise PeriodError(f"“{name}” must be a date like 31 Dec 2026, not {text!r}.")
+        return parsed
 
     last = day("to", today)
     first = day("from", last - datetime.timedelta(days=default_days - 1))

@@ -86,7 +86,7 @@ def test_a_period_that_cannot_be_read_is_explained_and_the_last_week_shown(clien
     page = client.get(
         reverse("dashboard-patient-report", args=[patient.pk]), {"from": "yesterday"}, follow=True
     )
-    assert "“from” must be a date like 2026-12-31, not &#x27;yesterday&#x27;." in (
+    assert "“from” must be a date like 31 Dec 2026, not &#x27;yesterday&#x27;." in (
         page.content.decode()
     )
     assert page.context["report"].period.last_day - page.context["report"].period.first_day == (

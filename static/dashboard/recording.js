@@ -8,7 +8,8 @@ const play = document.getElementById("play");
 const curve = document.getElementById("recording-timeline");
 let timer = null;
 
-const isoOf = (frame) => new Date(frame.ts * 1000).toISOString();
+// Drawn at the hospital's wall-clock time, as every page writes it.
+const isoOf = (frame) => RNATime.plotted(frame.ts * 1000);
 
 function cursorAt(frame) {
   if (!curve || !curve.layout) return;
@@ -26,7 +27,7 @@ function show(index) {
   image.src = frame.url;
   image.dataset.observation = String(frame.observation);
   position.value = index;
-  const when = new Date(frame.ts * 1000).toLocaleTimeString();
+  const when = RNATime.clock(frame.ts * 1000);
   const call = frame.call === null ? "no decision" : `call the nurses ${frame.call.toFixed(2)}`;
   const actions = frame.actions.length ? frame.actions.join(", ").replace(/_/g, " ") : "no action";
   const sound = frame.sound_db === null ? "sound not measured" : `${frame.sound_db.toFixed(0)} dB`;
@@ -46,14 +47,6 @@ function next(index) {
   // Real time between frames, but never stalls longer than two seconds on a gap.
   const wait = Math.min(2000, Math.max(50, (frames[index + 1].ts - frames[index].ts) * 1000));
   timer = setTimeout(() => next(index + 1), wait);
-}
-
-function nearestIndex(ms) {
-  let best = 0;
-  frames.forEach((frame, index) => {
-    if (Math.abs(frame.ts * 1000 - ms) < Math.abs(frames[best].ts * 1000 - ms)) best = index;
-  });
-  return best;
 }
 
 play.addEventListener("click", () => {
@@ -76,7 +69,7 @@ async function drawCurve() {
       height: 220,
       margin: { t: 10, r: 10, b: 40, l: 40 },
       yaxis: { range: [-1.05, 1.05] },
-      xaxis: { type: "date" },
+      xaxis: RNATime.axis(),
       legend: { orientation: "h" },
       shapes: [{ type: "line", xref: "x", yref: "paper", x0: x[0], x1: x[0], y0: 0, y1: 1, line: { color: "#222", width: 2 } }],
     },
@@ -84,7 +77,7 @@ async function drawCurve() {
   );
   curve.on("plotly_click", (event) => {
     stop();
-    show(nearestIndex(new Date(`${event.points[0].x}Z`.replace(" ", "T")).getTime()));
+    show(event.points[0].pointIndex);
   });
 }
 

@@ -14,7 +14,7 @@ Plotly.newPlot(
     barmode: "stack",
     margin: { t: 10, r: 10, b: 40, l: 50 },
     yaxis: { title: { text: "decisions" } },
-    xaxis: { type: "date" },
+    xaxis: RNATime.axis(),
   },
   { responsive: true, displaylogo: false },
 );

@@ -5,7 +5,7 @@ const bar = document.getElementById("replay-progress");
 
 const cell = (text) => Object.assign(document.createElement("td"), { textContent: text });
 const row = (...texts) => { const tr = document.createElement("tr"); texts.forEach((t) => tr.append(cell(t))); return tr; };
-const when = (iso) => new Date(iso).toLocaleString();
+const when = (iso) => RNATime.full(iso);
 const decision = (d) => `${d.actions.length ? d.actions.join(", ").replaceAll("_", " ") : "no action"}; ${d.expression}${d.call_raised ? "; calls the nurses" : ""} (C call ${d.call.toFixed(2)})`;
 
 function show(result) {
