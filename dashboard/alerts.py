@@ -16,8 +16,8 @@ from django.utils import timezone
 
 from dashboard.access import wards_of
 from dashboard.models import Alert, WardMembership
+from dashboard.workbench.weights import learn_from_answer
 from robot import events
-from robot.cognition.learning import learn_from_feedback
 from robot.models import Decision, Ward
 from robot.task_queue import enqueue_later
 
@@ -146,7 +146,7 @@ def resolve(alert: Alert, nurse, outcome: str) -> Alert:
     alert.resolved_by, alert.resolved_at = nurse, now
     alert.save()
     if alert.decision is not None:
-        learn_from_feedback(alert.decision, outcome, nurse)
+        learn_from_answer(alert.decision, outcome, nurse)
     _announce(alert, "alert.resolved")
     return alert
 
@@ -173,7 +173,7 @@ def report_missed_call(patient, nurse, at: datetime.datetime | None = None) -> A
         resolved_at=timezone.now(),
     )
     if decision is not None:
-        learn_from_feedback(decision, Alert.Outcome.MISSED, nurse)
+        learn_from_answer(decision, Alert.Outcome.MISSED, nurse)
     return alert
 
 

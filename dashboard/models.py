@@ -203,6 +203,7 @@ class AuditEntry(models.Model):
         VERSION_ACTIVATED = "version.activated", "activated a version"
         VERSION_ROLLED_BACK = "version.rolled_back", "rolled back to a version"
         WEIGHTS_CHANGED = "weights.changed", "changed weights"
+        WEIGHTS_LEARNED = "weights.learned", "answered an alert, and the weights learned"
         WEIGHTS_REVERTED = "weights.reverted", "reverted a weight change"
 
     at = models.DateTimeField(default=timezone.now)

@@ -233,6 +233,9 @@ ROBOT_SESSION_RESUME_S = env_int("RNA_SESSION_RESUME_S", 300, minimum=0)
 # An alert nobody acknowledges within this many seconds escalates to the ward's charge nurse
 # (every ward when it has none).
 ALERT_ESCALATE_AFTER_S = env_int("RNA_ALERT_ESCALATE_AFTER_S", 120, minimum=10)
+# A nurse's answer to an alert moves the weights of that patient ("patient") or of their
+# ward ("ward"), never every ward's.
+LEARNING_SCOPE = env_choice("RNA_LEARNING_SCOPE", "patient", {"patient", "ward"})
 # Frames kept in a visit's recording (consenting patients only) are deleted after this many days.
 RECORDING_RETENTION_DAYS = env_int("RNA_RECORDING_RETENTION_DAYS", 30, minimum=1)
 # FHIR exports: the code system of RNA's own codes, and the hospital's patient identifiers.

@@ -327,7 +327,7 @@ class WeightProfile(models.Model):
         ]
 
     def __str__(self) -> str:
-        return f"weights for {self.scope}: {self.w_ea:g} / {self.w_fkbs:g} / {self.w_p:g}"
+        return f"weights for {self.scope}: {self.w_ea:.2f} / {self.w_fkbs:.2f} / {self.w_p:.2f}"
 
     def save(self, *args, **kwargs) -> None:
         # Checked on every save, not only in forms: a profile that does not sum to 1 never exists.
@@ -386,7 +386,10 @@ class WeightChange(models.Model):
         ordering = ["-changed_at", "-pk"]
 
     def __str__(self) -> str:
-        return f"{self.profile.scope}: {self.before} -> {self.after} ({self.reason})"
+        def shown(weights: dict) -> str:
+            return " / ".join(f"{weights[unit]:.2f}" for unit in ("ea", "fkbs", "p"))
+
+        return f"{self.profile.scope}: {shown(self.before)} -> {shown(self.after)} ({self.reason})"
 
 
 class KnowledgeFact(models.Model):

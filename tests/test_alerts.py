@@ -58,7 +58,7 @@ def test_a_nurse_acknowledges_then_resolves_and_the_weights_learn(client, visit,
     alert.refresh_from_db()
     assert (alert.state, alert.outcome, alert.resolved_by) == ("resolved", "false_alarm", nurse)
     change = WeightChange.objects.get()
-    assert change.reason.endswith("false alarm") and change.changed_by == nurse
+    assert "answer “false alarm”" in change.reason and change.changed_by == nurse
 
 
 def test_answering_an_alert_twice_says_why_it_cannot(client, visit, nurse):
@@ -89,7 +89,7 @@ def test_a_nurse_reports_a_missed_call_and_the_weights_move_toward_calling(clien
     assert b"Recorded a missed call for Margaret Ellis" in response.content
     missed = Alert.objects.get()
     assert (missed.state, missed.outcome) == ("resolved", "missed")
-    assert WeightChange.objects.get().reason.endswith("missed")
+    assert "answer “a missed call”" in WeightChange.objects.get().reason
 
 
 def test_an_unanswered_alert_escalates_once_when_its_time_is_up(visit, settings):

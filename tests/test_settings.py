@@ -23,6 +23,7 @@ def load_settings(monkeypatch, tmp_path, **environ) -> dict:
         "LOG_LEVEL",
         "RNA_HTTPS",
         "RNA_PERCEPTION_BATCH",
+        "RNA_LEARNING_SCOPE",
     ]:
         monkeypatch.delenv(name, raising=False)
     monkeypatch.setenv("RNA_DATA_DIR", str(tmp_path))
@@ -120,6 +121,11 @@ def test_workers_without_redis_are_refused(monkeypatch, tmp_path):
     [
         ("DEBUG", "maybe", "DEBUG='maybe' is not a boolean"),
         ("LOG_LEVEL", "chatty", "LOG_LEVEL='chatty' is not one of"),
+        (
+            "RNA_LEARNING_SCOPE",
+            "global",
+            "RNA_LEARNING_SCOPE='global' is not one of: patient, ward",
+        ),
         ("REDIS_URL", "localhost:6379", "REDIS_URL='localhost:6379' must start with redis://"),
         ("RNA_SESSION_SECONDS", "60", "RNA_SESSION_SECONDS=60 is below its minimum"),
     ],
@@ -147,3 +153,9 @@ def test_one_reader_in_process_batches_faces_and_celery_workers_read_alone(monke
     assert one_gpu_worker["PERCEPTION_BATCH"] == 16
     with pytest.raises(ImproperlyConfigured, match="RNA_PERCEPTION_BATCH"):
         load_settings(monkeypatch, tmp_path, RNA_PERCEPTION_BATCH="0")
+
+
+def test_nurses_answers_teach_the_patients_weights_unless_told_the_wards(monkeypatch, tmp_path):
+    assert load_settings(monkeypatch, tmp_path)["LEARNING_SCOPE"] == "patient"
+    ward = load_settings(monkeypatch, tmp_path, RNA_LEARNING_SCOPE="ward")
+    assert ward["LEARNING_SCOPE"] == "ward"

@@ -94,22 +94,58 @@ def test_learning_keeps_the_weights_within_bounds_and_summing_to_one(feedback):
 
 
 @pytest.mark.django_db
-def test_feedback_is_recorded_with_who_why_before_and_after_and_can_be_reverted(visit, nurse):
+def test_feedback_moves_the_patients_own_weights_and_says_whose_answer_moved_what(visit, nurse):
     decision = decide(observe(visit, 0, face="distressed").pk)
-    profile = decision.weight_profile
+    global_profile = decision.weight_profile
     change = learn_from_feedback(decision, "false_alarm", nurse)
-    profile.refresh_from_db()
-    assert change.changed_by == nurse
-    assert change.reason == f"feedback on decision {decision.pk}: false alarm"
+    global_profile.refresh_from_db()
+    # Every ward's weights stay; the patient has their own now, moved by the answer.
+    assert global_profile.weights.as_dict() == {"ea": 0.25, "fkbs": 0.5, "p": 0.25}
+    assert global_profile.revision == 1
+    own = WeightProfile.objects.get(patient=visit.patient)
+    assert change.profile == own and change.changed_by == nurse
     assert change.before == {"ea": 0.25, "fkbs": 0.5, "p": 0.25}
-    assert change.after == profile.weights.as_dict() != change.before
-    assert profile.revision == 2
+    assert change.after == own.weights.as_dict() != change.before
+    after = change.after
+    assert change.reason == (
+        f"nina's answer “false alarm” on decision {decision.pk}: W_EA 0.25 → {after['ea']:.2f}, "
+        f"W_FKBS 0.50 → {after['fkbs']:.2f}, W_P 0.25 → {after['p']:.2f}"
+    )
+    assert own.revision == 2
+    assert decide(observe(visit, 1).pk).weight_profile == own
 
     undo = revert(change, nurse)
-    profile.refresh_from_db()
-    assert profile.weights.as_dict() == {"ea": 0.25, "fkbs": 0.5, "p": 0.25}
+    own.refresh_from_db()
+    assert own.weights.as_dict() == {"ea": 0.25, "fkbs": 0.5, "p": 0.25}
     assert undo.reverts == change
-    assert WeightChange.objects.filter(profile=profile).count() == 2
+    assert WeightChange.objects.filter(profile=own).count() == 2
+
+
+@pytest.mark.django_db
+def test_a_patients_new_weights_start_from_their_wards_and_leave_the_ward_alone(visit, nurse):
+    ward_profile = WeightProfile.objects.create(
+        ward=visit.patient.ward, w_ea=0.2, w_fkbs=0.6, w_p=0.2
+    )
+    decision = decide(observe(visit, 0, face="distressed").pk)
+    change = learn_from_feedback(decision, "needed", nurse)
+    assert change.before == {"ea": 0.2, "fkbs": 0.6, "p": 0.2}
+    assert change.profile.patient == visit.patient
+    ward_profile.refresh_from_db()
+    assert ward_profile.weights.as_dict() == {"ea": 0.2, "fkbs": 0.6, "p": 0.2}
+
+
+@pytest.mark.django_db
+def test_with_the_ward_scope_feedback_moves_the_wards_weights_only(visit, nurse, settings):
+    settings.LEARNING_SCOPE = "ward"
+    decision = decide(observe(visit, 0, face="distressed").pk)
+    change = learn_from_feedback(decision, "needed", nurse)
+    assert change.profile.ward == visit.patient.ward and change.profile.patient is None
+    assert not WeightProfile.objects.filter(patient=visit.patient).exists()
+    untouched = WeightProfile.objects.get(ward__isnull=True, patient__isnull=True)
+    assert untouched.weights.as_dict() == {"ea": 0.25, "fkbs": 0.5, "p": 0.25}
+    # A second answer moves the same ward profile again.
+    again = learn_from_feedback(decision, "needed", nurse)
+    assert again.profile == change.profile and again.before == change.after
 
 
 @pytest.mark.django_db

@@ -174,13 +174,19 @@ class ExpertSharesTheWeights(SignedInExpert):
         page = self.sign_in()
         page.goto(self.live_server_url + reverse("workbench-weight-profile", args=[profile.pk]))
         self.drag(page.get_by_label("W_FKBS (rules) slider"), 0.8)
-        expect(page.locator("#weights-sum")).to_have_text("1")
+        expect(page.locator("#weights-sum")).to_have_text("1.00")
         page.get_by_label("Reason").fill("trust the rules more")
         page.get_by_role("button", name="Save the weights").click()
         expect(page.locator(".message.success")).to_contain_text("Saved the weights")
         profile.refresh_from_db()
         assert 0.75 < profile.w_fkbs < 0.85
         # The other two keep their proportion (1:1) and all three sum to 1.
-        assert profile.w_ea == pytest.approx(profile.w_p, abs=1e-6)
+        assert profile.w_ea == pytest.approx(profile.w_p, abs=0.011)
+        # Two decimals, as shown.
+        assert [round(w, 2) for w in (profile.w_ea, profile.w_fkbs, profile.w_p)] == [
+            profile.w_ea,
+            profile.w_fkbs,
+            profile.w_p,
+        ]
         assert profile.w_ea + profile.w_fkbs + profile.w_p == pytest.approx(1, abs=1e-9)
         expect(page.locator("#weight-changes")).to_contain_text("trust the rules more")

@@ -63,8 +63,7 @@ def test_the_history_shows_learned_changes_and_any_change_can_be_reverted(
     client.force_login(expert)
     url = reverse("workbench-weight-profile", args=[profile.pk])
     page = client.get(url).content.decode()
-    assert f"feedback on decision {decision.pk}: false alarm" in page
-    assert "nina" in page
+    assert f"nina&#x27;s answer “false alarm” on decision {decision.pk}" in page
     client.post(reverse("workbench-weight-revert", args=[learned.pk]))
     profile.refresh_from_db()
     assert profile.weights.as_dict() == learned.before
@@ -74,3 +73,62 @@ def test_the_history_shows_learned_changes_and_any_change_can_be_reverted(
     # The audit log shows the learned change and the revert.
     log = client.get(reverse("workbench-audit")).content.decode()
     assert "false alarm" in log and f"reverted change {learned.pk}" in log
+
+
+def test_one_nurses_answer_moves_only_her_patients_weights_never_every_wards(
+    client, nurse, visit, expert
+):
+    from dashboard.models import Alert
+    from tests.cognition import stream
+
+    stream(visit, 0, 6, face="distressed")
+    alert = Alert.objects.get()
+    client.force_login(nurse)
+    client.post(reverse("dashboard-alert-resolve", args=[alert.pk]), {"outcome": "needed"})
+    everyone = weights.global_profile()
+    assert everyone.weights.as_dict() == {"ea": 0.25, "fkbs": 0.5, "p": 0.25}
+    assert not everyone.changes.exists()
+    own = WeightProfile.objects.get(patient=visit.patient)
+    change = own.changes.get()
+    # The audit log says whose answer moved which weights, from what to what.
+    entry = AuditEntry.objects.get(weight_change=change)
+    assert entry.actor == nurse and entry.action == "weights.learned"
+    assert entry.summary.startswith(
+        f"nina's answer “the call was needed” on decision {alert.decision_id}"
+    )
+    assert entry.summary.endswith(f"(weights of patient {visit.patient})")
+    assert "W_EA 0.25 → " in entry.summary
+
+
+def test_weights_are_shown_to_two_decimals_everywhere(client, nurse, expert, visit):
+    decision = decide(observe(visit, 0, face="distressed").pk)
+    learned = learn_from_feedback(decision, "needed", nurse)
+    exact = repr(learned.after["ea"])
+    assert len(exact) > 6  # a long float such as 0.23898480301187972
+    client.force_login(expert)
+    pages = [
+        reverse("workbench-weights"),
+        reverse("workbench-weight-profile", args=[learned.profile_id]),
+        reverse("workbench-audit"),
+    ]
+    for url in pages:
+        page = client.get(url).content.decode()
+        assert exact not in page, url
+        assert f"{learned.after['ea']:.2f}" in page, url
+
+
+def test_the_weights_form_starts_from_values_that_sum_to_one_at_two_decimals(client, expert, db):
+    profile = weights.global_profile()
+    profile.w_ea, profile.w_fkbs, profile.w_p = 1 / 3, 1 / 3, 1 / 3
+    profile.save()
+    assert weights.shown(profile.weights) == {"ea": 0.34, "fkbs": 0.33, "p": 0.33}
+    client.force_login(expert)
+    form = client.get(reverse("workbench-weight-profile", args=[profile.pk])).context["form"]
+    values = [float(form[name].value()) for name in ("ea", "fkbs", "p")]
+    assert sum(values) == pytest.approx(1.0)
+    # Saved as shown, the form is valid.
+    response = client.post(
+        reverse("workbench-weight-profile", args=[profile.pk]),
+        {"ea": values[0], "fkbs": values[1], "p": values[2], "reason": "as shown"},
+    )
+    assert response.status_code == 302

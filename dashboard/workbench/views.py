@@ -454,8 +454,7 @@ def weights_page(request):
 @requires(WEIGHTS)
 def weight_profile(request, pk):
     profile = get_object_or_404(WeightProfile.objects.select_related("ward", "patient"), pk=pk)
-    w = profile.weights
-    form = WeightsForm(request.POST or None, initial={"ea": w.ea, "fkbs": w.fkbs, "p": w.p})
+    form = WeightsForm(request.POST or None, initial=weighting.shown(profile.weights))
     if request.method == "POST" and form.is_valid():
         data = form.cleaned_data
         try:

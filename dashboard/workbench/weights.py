@@ -12,6 +12,17 @@ from robot.cognition.cognitive_appraisal import Weights, WeightsError
 from robot.models import WeightChange, WeightProfile
 
 
+def shown(weights: Weights) -> dict[str, float]:
+    """The weights to two decimals, as every page shows them, still summing to exactly 1:
+    the hundredths lost to rounding go to the weights that lost most."""
+    exact = {unit: value * 100 for unit, value in weights.as_dict().items()}
+    cents = {unit: int(value) for unit, value in exact.items()}
+    short = 100 - sum(cents.values())
+    for unit in sorted(exact, key=lambda u: exact[u] - cents[u], reverse=True)[:short]:
+        cents[unit] += 1
+    return {unit: cents[unit] / 100 for unit in cents}
+
+
 def global_profile() -> WeightProfile:
     return (
         WeightProfile.objects.filter(ward__isnull=True, patient__isnull=True).first()
@@ -69,6 +80,22 @@ def set_weights(profile: WeightProfile, ea, fkbs, p, by, reason: str = "") -> We
             after=change.after,
             weight_change=change,
         )
+    return change
+
+
+@transaction.atomic
+def learn_from_answer(decision, outcome: str, nurse) -> WeightChange:
+    """A nurse's answer on a call moves the patient's (or ward's) weights; the audit log
+    says whose answer moved which weights, from what to what."""
+    change = learning.learn_from_feedback(decision, outcome, nurse)
+    audit.record(
+        nurse,
+        audit.Action.WEIGHTS_LEARNED,
+        f"{change.reason} (weights of {change.profile.scope})",
+        before=change.before,
+        after=change.after,
+        weight_change=change,
+    )
     return change
 
 

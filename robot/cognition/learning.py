@@ -5,8 +5,13 @@ decision was "call"; a false alarm says it was "don't call". Each unit's agreeme
 close its proposal came to that answer; weights step toward the units that agreed more
 than average, stay within bounds, and are renormalised to sum to 1. Every change is stored
 with its before and after, and can be reverted.
+
+One nurse's answer about one patient moves that patient's own weights (or, with
+``RNA_LEARNING_SCOPE=ward``, their ward's), never every ward's: the profile is made from the
+weights in force for the patient when it does not exist yet.
 """
 
+from django.conf import settings
 from django.db import transaction
 
 from robot.cognition.cognitive_appraisal import UNITS, Weights
@@ -15,6 +20,13 @@ from robot.models import WeightChange, WeightProfile
 LEARNING_RATE = 0.05
 LOWEST, HIGHEST = 0.05, 0.8
 OUTCOME_TARGETS = {"needed": 1.0, "missed": 1.0, "false_alarm": 0.0}
+OUTCOME_WORDS = {
+    "needed": "the call was needed",
+    "missed": "a missed call",
+    "false_alarm": "false alarm",
+}
+SCOPES = ("patient", "ward")
+UNIT_NAMES = {"ea": "W_EA", "fkbs": "W_FKBS", "p": "W_P"}
 
 
 def learned_weights(weights: Weights, call_proposals: dict[str, float], target: float) -> Weights:
@@ -60,17 +72,57 @@ def change_weights(profile: WeightProfile, weights: Weights, by, reason: str, re
     )
 
 
-def learn_from_feedback(decision, outcome: str, by) -> WeightChange:
-    """Adapt the weights that made ``decision`` to a nurse's verdict on its call."""
+@transaction.atomic
+def feedback_profile(patient, scope: str) -> WeightProfile:
+    """The profile a nurse's answer about ``patient`` moves: the patient's own, or their
+    ward's, made from the weights in force for the patient when there is none yet."""
+    if scope not in SCOPES:
+        raise ValueError(f"unknown learning scope {scope!r}: choose {', '.join(SCOPES)}")
+    if scope == "patient":
+        owner = {"patient": patient}
+        in_force = WeightProfile.for_patient(patient)
+    else:
+        owner = {"ward_id": patient.ward_id}
+        in_force = (
+            WeightProfile.objects.filter(ward_id=patient.ward_id).first()
+            or WeightProfile.objects.filter(ward__isnull=True, patient__isnull=True).first()
+            or WeightProfile.objects.create()
+        )
+    weights = in_force.weights
+    profile, _ = WeightProfile.objects.get_or_create(
+        **owner, defaults={"w_ea": weights.ea, "w_fkbs": weights.fkbs, "w_p": weights.p}
+    )
+    return profile
+
+
+def moved(before: dict, after: dict) -> str:
+    """``W_EA 0.25 → 0.24, W_FKBS 0.50 → 0.52, W_P 0.25 → 0.24``: two decimals, as shown."""
+    return ", ".join(
+        f"{UNIT_NAMES[unit]} {before[unit]:.2f} → {after[unit]:.2f}" for unit in UNIT_NAMES
+    )
+
+
+def _who(person) -> str:
+    if person is None:
+        return "someone"
+    return person.get_full_name() or person.get_username()
+
+
+@transaction.atomic
+def learn_from_feedback(decision, outcome: str, by, scope: str | None = None) -> WeightChange:
+    """Adapt the weights of the decision's patient (or ward) to a nurse's verdict on its call.
+
+    ``scope`` is ``"patient"`` or ``"ward"``; by default ``settings.LEARNING_SCOPE``.
+    """
     if outcome not in OUTCOME_TARGETS:
         raise ValueError(f"unknown outcome {outcome!r}: choose {', '.join(OUTCOME_TARGETS)}")
-    profile = decision.weight_profile
-    if profile is None:
-        raise ValueError(f"decision {decision.pk} has no weight profile to learn into")
+    profile = feedback_profile(decision.patient, scope or settings.LEARNING_SCOPE)
+    profile = WeightProfile.objects.select_for_update().get(pk=profile.pk)
     call = {unit: decision.proposals[unit]["call"] for unit in UNITS}
     weights = learned_weights(profile.weights, call, OUTCOME_TARGETS[outcome])
-    words = outcome.replace("_", " ")
-    return change_weights(profile, weights, by, f"feedback on decision {decision.pk}: {words}")
+    answer = f"{_who(by)}'s answer “{OUTCOME_WORDS[outcome]}” on decision {decision.pk}"
+    reason = f"{answer}: {moved(profile.weights.as_dict(), weights.as_dict())}"
+    return change_weights(profile, weights, by, reason[:200])
 
 
 def revert(change: WeightChange, by) -> WeightChange:

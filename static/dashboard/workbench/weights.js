@@ -1,7 +1,8 @@
 // Three weights that always sum to 1: moving one shares what is left between the other two.
+// Shown, and sent, to two decimals: what the box shows is what is saved.
 const rows = [...document.querySelectorAll("#weights-form .weight")];
 const sum = document.getElementById("weights-sum");
-const round = (v) => Math.round(v * 1e6) / 1e6;
+const round = (v) => Math.round(v * 100) / 100;
 
 function values() {
   return rows.map((row) => Number(row.querySelector("input[type=number]").value) || 0);
@@ -9,15 +10,15 @@ function values() {
 
 function show(next) {
   rows.forEach((row, i) => {
-    row.querySelector("input[type=number]").value = String(next[i]);
+    row.querySelector("input[type=number]").value = next[i].toFixed(2);
     row.querySelector("input[type=range]").value = next[i];
   });
-  sum.textContent = round(next.reduce((a, b) => a + b, 0));
+  sum.textContent = round(next.reduce((a, b) => a + b, 0)).toFixed(2);
 }
 
 function moved(index, value) {
   const current = values();
-  const v = Math.min(1, Math.max(0, value));
+  const v = round(Math.min(1, Math.max(0, value)));
   const others = current.map((w, i) => (i === index ? 0 : w));
   const rest = others.reduce((a, b) => a + b, 0);
   const next = current.map((w, i) => {
@@ -26,7 +27,7 @@ function moved(index, value) {
   }).map(round);
   // The last of the others takes the rounding, so the three still sum to exactly 1.
   const last = index === rows.length - 1 ? rows.length - 2 : rows.length - 1;
-  next[last] = 1 - next.reduce((a, b, i) => (i === last ? a : a + b), 0);
+  next[last] = round(1 - next.reduce((a, b, i) => (i === last ? a : a + b), 0));
   show(next);
 }
 
