@@ -8,7 +8,7 @@ from django.conf import settings
 from django.contrib.auth import get_user_model
 from django.urls import reverse
 
-from dashboard.models import Draft
+from dashboard.models import AuditEntry, Draft
 from dashboard.roles import EXPERT, assign_role
 from dashboard.workbench import spec as specs
 
@@ -103,6 +103,28 @@ class ExpertTriesAChange(SignedInExpert):
         expect(page.locator('#sandbox-appraisal tr[data-behaviour="call"]')).to_contain_text("yes")
 
 
+class ExpertNudgesATermByKeyboard(SignedInExpert):
+    def test_a_run_of_arrow_presses_is_one_save_of_the_value_shown(self):
+        page = self.open_a_draft_of_the_baseline()
+        page.locator("#mf-variable").select_option("emotion")
+        page.locator("#mf-term").select_option("negative")
+        edits = AuditEntry.objects.filter(action="term.changed")
+        slider = page.get_by_label("negative c slider")
+        slider.focus()
+        for _ in range(25):
+            page.keyboard.press("ArrowRight")
+        expect(page.locator("#mf-message")).to_have_text("Saved emotion.negative.")
+        shown = page.get_by_label("negative c", exact=True).input_value()
+        stored = specs.variable(Draft.objects.get().spec, "emotion")[1]["terms"][0]["params"]
+        assert stored[2] == float(shown) == pytest.approx(-0.5)
+        assert edits.count() == 1
+        assert page.locator("#mf-params").get_attribute("data-saves") == "1"
+        # Saved without losing the place: the slider keeps the keyboard focus.
+        assert page.evaluate("document.activeElement.getAttribute('aria-label')") == (
+            "negative c slider"
+        )
+
+
 class ExpertPublishesAndRollsBack(SignedInExpert):
     def test_a_saved_and_activated_version_makes_the_next_decision_and_rolls_back(self):
         baseline = RuleBaseVersion.objects.get(is_active=True)
@@ -156,8 +178,8 @@ class ExpertReplaysTheRecordings(SignedInExpert):
 
         form = page.locator("#replay-title + form")
         form.get_by_label("Patient").select_option(str(self.patient.pk))
-        form.get_by_label("From").fill("2026-11-30T00:00")
-        form.get_by_label("to").fill("2026-12-02T00:00")
+        form.get_by_label("From").fill("30 Nov 2026 00:00")
+        form.get_by_label("to").fill("2 Dec 2026 00:00")
         form.get_by_role("button", name="Replay").click()
         expect(page.locator("#replay-state")).to_have_text(
             "done: 100 of 100 observations", timeout=15_000

@@ -211,3 +211,40 @@ def test_a_replay_needs_a_patient_or_a_ward_and_a_proper_window(client, expert, 
 
 def test_a_run_whose_row_is_gone_is_a_normal_outcome(db):
     assert replay.run(12345) is None
+
+
+def test_the_replay_window_is_the_last_day_unless_the_expert_chooses_one(
+    client, expert, baseline, settings
+):
+    from dashboard import timefmt
+
+    draft = drafts.start_draft(baseline, expert)
+    client.force_login(expert)
+    form = client.get(reverse("workbench-draft", args=[draft.pk])).context["replay_form"]
+    start, end = form["start"].value(), form["end"].value()
+    assert end - start == datetime.timedelta(days=1)
+    page = client.get(reverse("workbench-draft", args=[draft.pk])).content.decode()
+    assert f'value="{timefmt.minute(end)}"' in page and 'type="datetime-local"' not in page
+
+
+def test_an_empty_window_is_named_beside_its_fields_and_the_choice_is_kept(
+    client, expert, baseline, patient
+):
+    draft = drafts.start_draft(baseline, expert)
+    client.force_login(expert)
+    url = reverse("workbench-replay-new", args=[draft.pk])
+    response = client.post(url, {"patient": patient.pk, "start": "", "end": ""})
+    assert response.status_code == 200
+    page = response.content.decode()
+    assert "Give the start of the window, a date and a time." in page
+    assert "Give the end of the window, a date and a time." in page
+    assert f'<option value="{patient.pk}" selected>' in page
+    assert "novalidate" in page.split('id="replay-title"')[1]
+    assert not ReplayRun.objects.exists()
+    # Written as the pages write times, it is read.
+    response = client.post(
+        url, {"patient": patient.pk, "start": "1 Dec 2026 09:00", "end": "1 Dec 2026 10:00"}
+    )
+    assert response.status_code == 302
+    job = ReplayRun.objects.get()
+    assert job.end - job.start == datetime.timedelta(hours=1)

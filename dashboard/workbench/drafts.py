@@ -22,6 +22,10 @@ from robot.knowledge import rule_bases
 
 IMPORT_FORMATS = {".fcl": fkbs.loads_fcl, ".fis": fkbs.loads_fis}
 MAX_IMPORT_BYTES = 1_000_000
+# Limits on what an expert types: a rule a line, names one word.
+MAX_RULE_CHARS = 1000
+MAX_RULES = 500
+MAX_NAME_CHARS = 64
 
 
 class DraftError(ValueError):
@@ -69,8 +73,19 @@ def validate_rules(spec: dict, rules: list[dict]) -> tuple[list[dict], list[dict
     """(rules in canonical form, errors), one error per bad row with line (row), column,
     message and the valid names at that point."""
     canonical, errors = [], []
+    if len(rules) > MAX_RULES:
+        return [], [{"line": MAX_RULES + 1, "column": 0, "message": f"at most {MAX_RULES} rules"}]
     for line, rule in enumerate(rules, start=1):
         text = str(rule.get("text", "")).strip()
+        if len(text) > MAX_RULE_CHARS:
+            errors.append(
+                {
+                    "line": line,
+                    "column": 0,
+                    "message": f"keep a rule to {MAX_RULE_CHARS} characters (this has {len(text)})",
+                }
+            )
+            continue
         try:
             weight = float(rule.get("weight", 1.0))
         except (TypeError, ValueError):
@@ -155,6 +170,8 @@ def _term_index(var: dict, name: str) -> int:
 
 def _name(value: str, what: str) -> str:
     name = str(value or "").strip()
+    if len(name) > MAX_NAME_CHARS:
+        raise DraftError(f"{what} must be at most {MAX_NAME_CHARS} characters")
     if not name.isidentifier() or name.lower() in KEYWORDS | set(HEDGES):
         raise DraftError(
             f"{what} {name!r} must be one word of letters, digits and _ (not a keyword)"

@@ -1,5 +1,9 @@
-from django import forms
+import datetime
 
+from django import forms
+from django.utils import timezone
+
+from dashboard.fields import MomentField
 from robot.models import Patient, RuleBaseVersion, Ward
 
 
@@ -36,10 +40,31 @@ class NewProfileForm(forms.Form):
 
 
 class ReplayForm(forms.Form):
+    """A patient or a ward, and a window: the last day unless the expert says otherwise."""
+
+    DEFAULT_WINDOW = datetime.timedelta(days=1)
+
     patient = forms.ModelChoiceField(Patient.objects.all(), required=False)
     ward = forms.ModelChoiceField(Ward.objects.all(), required=False)
-    start = forms.DateTimeField(widget=forms.DateTimeInput(attrs={"type": "datetime-local"}))
-    end = forms.DateTimeField(widget=forms.DateTimeInput(attrs={"type": "datetime-local"}))
+    start = MomentField(
+        help_text="A moment like 16 Dec 2026 09:30.",
+        error_messages={
+            "required": "Give the start of the window, a date and a time.",
+            "invalid": "Write the start as a date and a time, like 16 Dec 2026 09:30.",
+        },
+    )
+    end = MomentField(
+        error_messages={
+            "required": "Give the end of the window, a date and a time.",
+            "invalid": "Write the end as a date and a time, like 16 Dec 2026 10:30.",
+        },
+    )
+
+    @classmethod
+    def last_day(cls, now: datetime.datetime | None = None) -> "ReplayForm":
+        """The unbound form, its window the last day up to this minute (hospital time)."""
+        end = timezone.localtime(now or timezone.now()).replace(second=0, microsecond=0)
+        return cls(initial={"start": end - cls.DEFAULT_WINDOW, "end": end})
 
     def clean(self):
         data = super().clean()

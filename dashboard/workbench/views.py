@@ -109,22 +109,26 @@ def draft_new(request):
     return redirect("workbench-draft", pk=draft.pk)
 
 
-@requires(EDIT)
-@require_GET
-def draft_page(request, pk):
-    draft = get_object_or_404(Draft.objects.select_related("base_version", "saved_as"), pk=pk)
+def _draft_page(request, draft, replay_form):
     return render(
         request,
         "dashboard/workbench/draft.html",
         {
             "draft": draft,
             "save_form": SaveVersionForm(),
-            "replay_form": ReplayForm(),
+            "replay_form": replay_form,
             "patients": patients_of(request.user),
             "wards": wards_of(request.user),
             "term_kinds": list(drafts.NEW_TERM_SHAPES),
         },
     )
+
+
+@requires(EDIT)
+@require_GET
+def draft_page(request, pk):
+    draft = get_object_or_404(Draft.objects.select_related("base_version", "saved_as"), pk=pk)
+    return _draft_page(request, draft, ReplayForm.last_day())
 
 
 @requires(EDIT)
@@ -396,8 +400,8 @@ def replay_new(request, pk):
     form.fields["patient"].queryset = patients_of(request.user)
     form.fields["ward"].queryset = wards_of(request.user)
     if not form.is_valid():
-        messages.error(request, " ".join(e for errs in form.errors.values() for e in errs))
-        return redirect("workbench-draft", pk=draft.pk)
+        # The same page, the errors beside the replay's own fields.
+        return _draft_page(request, draft, form)
     data = form.cleaned_data
     try:
         job = replay.start(

@@ -1,5 +1,6 @@
 // The output surface: the engine's values of one output over two inputs, as a 3-D surface and
-// a heat map with the decision threshold; redrawn whenever the draft changes.
+// a heat map with the decision threshold; redrawn whenever the draft changes. The plots take
+// their boxes' size (workbench.css), so they never spill out of the panel.
 (() => {
   const pick = (id) => document.getElementById(id);
   const output = pick("surface-output"), xAxis = pick("surface-x"), yAxis = pick("surface-y");
@@ -50,7 +51,7 @@
   function show(data) {
     const title = data.difference ? `${data.output}: draft − active` : data.output;
     const layout3d = {
-      margin: { t: 10, r: 10, b: 10, l: 10 }, height: 380,
+      margin: { t: 10, r: 10, b: 10, l: 10 },
       scene: { xaxis: { title: { text: data.x.name } }, yaxis: { title: { text: data.y.name } }, zaxis: { title: { text: title } } },
     };
     const colours = data.difference ? "RdBu" : "Viridis";
@@ -64,7 +65,7 @@
       });
     }
     Plotly.react(map, traces, {
-      margin: { t: 10, r: 10, b: 40, l: 50 }, height: 380,
+      margin: { t: 10, r: 10, b: 40, l: 50 },
       xaxis: { title: { text: data.x.name } }, yaxis: { title: { text: data.y.name } },
     }, { displaylogo: false, responsive: true });
     map.dataset.draws = String(Number(map.dataset.draws || 0) + 1);

@@ -1,6 +1,6 @@
 // The membership-function editor: each parameter a slider and a number box; the curve is
-// redrawn while dragging and the term saved when the slider is let go. A move that would
-// make the term invalid (a triangle with a > b) is not taken.
+// redrawn while dragging and the term saved once the expert pauses (a drag, or a run of arrow
+// presses, is one save). A move that would make the term invalid (a > b) is not taken.
 (() => {
   const plot = document.getElementById("mf-plot");
   const variableSelect = document.getElementById("mf-variable");
@@ -115,6 +115,11 @@
     return KIND_OF_PARAM[term.kind] || term.params.map(() => "coef");
   }
 
+  // A parameter is kept to its slider's precision: what the box shows is what is stored.
+  const tidy = (value, step) => Number(Number(value).toFixed(Math.max(0, Math.ceil(-Math.log10(step)))));
+  const SAVE_AFTER_MS = 600;
+  let saveTimer = null, saving = false, again = false;
+
   function showParams() {
     const v = variable();
     const t = v && v.terms.find((term) => term.name === termSelect.value);
@@ -128,42 +133,76 @@
     paramsBox.append(caption);
     t.params.forEach((value, i) => {
       const [lo, hi] = kinds[i] === "y" ? [0, 1] : kinds[i] === "coef" ? [-10, 10] : span(v, kinds[i], value);
+      const step = (hi - lo) / 500;
       const row = document.createElement("div");
       row.className = "param";
       const label = Object.assign(document.createElement("label"), { textContent: names[i] });
-      const slider = Object.assign(document.createElement("input"), { type: "range", min: lo, max: hi, step: (hi - lo) / 500, value });
+      const slider = Object.assign(document.createElement("input"), { type: "range", min: lo, max: hi, step, value });
       slider.setAttribute("aria-label", `${t.name} ${names[i]} slider`);
       slider.dataset.param = String(i);
       const box = Object.assign(document.createElement("input"), { type: "number", step: "any", value });
       box.setAttribute("aria-label", `${t.name} ${names[i]}`);
+      box.dataset.param = String(i);
       const take = (raw) => {
         const next = [...editing.term.params];
-        next[i] = Number(raw);
+        next[i] = tidy(raw, step);
         if (!Number.isFinite(next[i]) || !valid(t.kind, next)) {
           slider.value = editing.term.params[i];
           box.value = editing.term.params[i];
           message.textContent = `${names[i]} cannot go there: the ${t.kind} would not be valid.`;
-          return false;
+          return;
         }
         editing.term.params = next;
         slider.value = next[i];
         box.value = next[i];
-        message.textContent = "";
         draw();
-        return true;
+        queueSave();
       };
       slider.addEventListener("input", () => take(slider.value));
-      slider.addEventListener("change", save);
-      box.addEventListener("change", () => { if (take(box.value)) save(); });
+      box.addEventListener("change", () => take(box.value));
       row.append(label, slider, box);
       paramsBox.append(row);
     });
   }
 
+  // The shown values, put in place without rebuilding the rows (the focus stays put).
+  function showValues() {
+    paramsBox.querySelectorAll("input[data-param]").forEach((input) => {
+      input.value = editing.term.params[Number(input.dataset.param)];
+    });
+  }
+
+  // One save per change: arrow presses and drags within SAVE_AFTER_MS are one edit, and
+  // only the latest values are sent, one request at a time.
+  function queueSave() {
+    message.textContent = "Not saved yet…";
+    clearTimeout(saveTimer);
+    saveTimer = setTimeout(save, SAVE_AFTER_MS);
+  }
+
   async function save() {
+    saveTimer = null;
+    if (saving) { again = true; return; }
+    saving = true;
     const { variable: name, term } = editing;
-    const { ok, data } = await Workbench.edit(Workbench.urls.terms, { op: "update", variable: name, term: term.name, kind: term.kind, params: term.params });
-    message.textContent = ok ? `Saved ${name}.${term.name}.` : data.error;
+    const sent = [...term.params];
+    let result;
+    try {
+      result = await Workbench.edit(Workbench.urls.terms, { op: "update", variable: name, term: term.name, kind: term.kind, params: sent });
+    } finally {
+      saving = false;
+    }
+    if (again || saveTimer) { again = false; if (!saveTimer) save(); return; }
+    if (!result.ok) { message.textContent = result.data.error; return; }
+    const stored = storedTerm(name, term.name);
+    const same = stored && stored.params.length === sent.length && stored.params.every((p, i) => p === sent[i]);
+    message.textContent = same ? `Saved ${name}.${term.name}.` : `Saved ${name}.${term.name} as ${stored.params.join(", ")}.`;
+    paramsBox.dataset.saves = String(Number(paramsBox.dataset.saves || 0) + 1);
+  }
+
+  function storedTerm(variableName, termName) {
+    const v = variables.find((each) => each.name === variableName);
+    return v && v.terms.find((t) => t.name === termName);
   }
 
   async function termOp(body, done) {
@@ -184,7 +223,11 @@
     variableSelect.replaceChildren(...variables.map((v) => new Option(`${v.name} (${v.role})`, v.name)));
     if (variables.some((v) => v.name === keepVar)) variableSelect.value = keepVar;
     fillTerms(keepTerm);
-    showParams();
+    const stored = editing && storedTerm(editing.variable, editing.term.name);
+    const sameShape = stored && variableSelect.value === editing.variable && termSelect.value === editing.term.name
+      && stored.kind === editing.term.kind && stored.params.length === editing.term.params.length;
+    if (!sameShape) showParams();
+    else if (!saveTimer && !saving) { editing.term.params = [...stored.params]; showValues(); }
     draw();
   });
   variableSelect.addEventListener("change", () => { fillTerms(); showParams(); draw(); });
