@@ -1,10 +1,13 @@
 """What people do in the browser: the wards nurses belong to, the alerts they answer, surveys."""
 
 from django.conf import settings
+from django.core.validators import MaxLengthValidator
 from django.db import models
 from django.utils import timezone
 
 from robot.models import Decision, Patient, Ward
+
+SURVEY_COMMENT_MAX = 1000
 
 
 class WardMembership(models.Model):
@@ -105,7 +108,11 @@ class Alert(models.Model):
                 name="one_open_alert_per_patient",
             )
         ]
-        indexes = [models.Index(fields=["ward", "state"])]
+        indexes = [
+            models.Index(fields=["ward", "state"]),
+            # The ward board's "last call" of each patient, whatever their history.
+            models.Index(fields=["patient", "-last_call_at"], name="alert_last_call_by_patient"),
+        ]
         permissions = [("answer_alert", "Can acknowledge and resolve alerts, report missed calls")]
 
     def __str__(self) -> str:
@@ -130,7 +137,17 @@ class Survey(models.Model):
     user_friendly = models.PositiveSmallIntegerField(choices=Rating.choices)
     real_time = models.PositiveSmallIntegerField(choices=Rating.choices)
     proper_results = models.PositiveSmallIntegerField(choices=Rating.choices)
-    comment = models.TextField(blank=True)
+    # A TextField with a limit, not a varchar: comments written before the limit stay readable.
+    comment = models.TextField(
+        blank=True,
+        max_length=SURVEY_COMMENT_MAX,
+        validators=[
+            MaxLengthValidator(
+                SURVEY_COMMENT_MAX,
+                message="Keep the comment to %(limit_value)s characters (%(show_value)s now).",
+            )
+        ],
+    )
     recorded_by = models.ForeignKey(settings.AUTH_USER_MODEL, on_delete=models.PROTECT)
     recorded_at = models.DateTimeField(default=timezone.now)
 

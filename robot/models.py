@@ -6,6 +6,7 @@ import secrets
 
 from django.conf import settings
 from django.core.exceptions import ValidationError
+from django.core.validators import MaxLengthValidator
 from django.db import models
 from django.urls import reverse
 from django.utils import timezone
@@ -13,6 +14,13 @@ from django.utils import timezone
 from robot.cognition.cognitive_appraisal import Weights, WeightsError
 
 TOKEN_PREFIX = "rna_"
+
+# What recording keeps, in the words the consent question and the recordings page both use.
+RECORDING_WORDS = (
+    "While recording, the robot keeps camera frames of the visit; sound is never kept, "
+    "only its level."
+)
+CLINICAL_NOTES_MAX = 4000
 
 
 class Ward(models.Model):
@@ -97,10 +105,21 @@ class Patient(models.Model):
     date_of_birth = models.DateField()
     ward = models.ForeignKey(Ward, on_delete=models.PROTECT, related_name="patients")
     room = models.CharField(max_length=20)
-    clinical_notes = models.TextField(blank=True)
+    # A TextField with a limit, not a varchar: notes written before the limit stay readable.
+    clinical_notes = models.TextField(
+        blank=True,
+        max_length=CLINICAL_NOTES_MAX,
+        validators=[
+            MaxLengthValidator(
+                CLINICAL_NOTES_MAX,
+                message="Keep the clinical notes to %(limit_value)s characters "
+                "(%(show_value)s now).",
+            )
+        ],
+    )
     consent_to_recording = models.BooleanField(
         default=False,
-        help_text="The patient agreed that the robot may keep frames and sound of their visits.",
+        help_text=f"The patient agreed to recording. {RECORDING_WORDS}",
     )
     assigned_robot = models.ForeignKey(
         Robot, on_delete=models.SET_NULL, null=True, blank=True, related_name="patients"
@@ -174,6 +193,14 @@ class RobotSession(models.Model):
 
     class Meta:
         ordering = ["-started_at"]
+        indexes = [
+            # "Is the robot online?" on every ward board: its open session, whatever its history.
+            models.Index(
+                fields=["robot"],
+                condition=models.Q(ended_at__isnull=True),
+                name="robot_open_session",
+            )
+        ]
 
     def __str__(self) -> str:
         return f"session {self.key[:8]} of {self.robot.name}"
@@ -256,6 +283,10 @@ class Observation(models.Model):
                 fields=["robot", "ts"],
                 condition=models.Q(status="pending"),
                 name="observation_pending_by_robot",
+            ),
+            # A patient's page counts each recent visit's kept frames, not all its frames.
+            models.Index(
+                fields=["visit", "ts"], condition=~models.Q(frame=""), name="recorded_frame"
             ),
         ]
         permissions = [("view_recording", "Can see and play the recorded frames of visits")]

@@ -148,3 +148,49 @@ def test_an_unknown_patient_is_a_404_page(client, nurse):
     client.force_login(nurse)
     response = client.get(reverse("dashboard-patient", args=[999]))
     assert response.status_code == 404
+
+
+def test_a_nurse_of_one_ward_does_not_choose_it(client, nurse, ward):
+    client.force_login(nurse)
+    form = client.get(reverse("dashboard-patient-new")).context["form"]
+    assert form["ward"].value() == ward.pk
+    assert [str(value) for value, _ in form.fields["ward"].choices] == [str(ward.pk)]
+    data = form_data(ward)
+    data.pop("ward")
+    data["ward"] = form["ward"].value()
+    assert client.post(reverse("dashboard-patient-new"), data).status_code == 302
+
+
+def test_a_nurse_of_two_wards_chooses(client, nurse, ward):
+    WardMembership.objects.create(user=nurse, ward=Ward.objects.create(name="Ward 5"))
+    client.force_login(nurse)
+    form = client.get(reverse("dashboard-patient-new")).context["form"]
+    assert form["ward"].value() is None
+
+
+def test_the_consent_question_says_what_recording_keeps_as_the_recordings_page_does(
+    client, nurse, visit
+):
+    from robot.models import RECORDING_WORDS
+
+    field = Patient._meta.get_field("consent_to_recording")
+    assert RECORDING_WORDS in field.help_text
+    assert "sound is never kept" in RECORDING_WORDS and "frames" in RECORDING_WORDS
+    client.force_login(nurse)
+    form = client.get(reverse("dashboard-patient-new")).content.decode()
+    assert RECORDING_WORDS in form
+    patient_page = client.get(visit.patient.get_absolute_url()).content.decode()
+    assert "frames and sound" not in form + patient_page
+    assert "Only sound levels are kept" not in patient_page
+
+
+def test_a_date_of_birth_reads_as_pages_write_it(client, nurse, ward):
+    client.force_login(nurse)
+    response = client.post(
+        reverse("dashboard-patient-new"), form_data(ward, date_of_birth="2 Nov 1952")
+    )
+    assert response.status_code == 302
+    patient = Patient.objects.get()
+    assert patient.date_of_birth == datetime.date(1952, 11, 2)
+    edit = client.get(reverse("dashboard-patient-edit", args=[patient.pk])).content.decode()
+    assert 'value="2 Nov 1952"' in edit
