@@ -6,6 +6,7 @@ then listens draws one curve.
 
 import datetime
 
+from django.db.models import Count
 from django.urls import reverse
 from django.utils import timezone
 
@@ -66,3 +67,18 @@ def moment(patient, at: datetime.datetime) -> dict:
             "explanation": explain(decision),
         },
     }
+
+
+def recorded_visits(patient, latest: int) -> list:
+    """The patient's latest visits that kept frames, with how many (an indexed count)."""
+    visits = list(patient.visits.select_related("robot").order_by("-started_at")[:latest])
+    counts = dict(
+        Observation.objects.filter(visit__in=visits)
+        .exclude(frame="")
+        .order_by()
+        .values_list("visit")
+        .annotate(n=Count("pk"))
+    )
+    for visit in visits:
+        visit.frames = counts.get(visit.pk, 0)
+    return [visit for visit in visits if visit.frames]

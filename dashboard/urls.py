@@ -6,6 +6,7 @@ from dashboard.model_quality import model_activate, model_detail, model_list
 
 urlpatterns = [
     path("", RedirectView.as_view(pattern_name="dashboard-wards"), name="dashboard-home"),
+    path("favicon.ico", views.favicon, name="favicon"),
     path("wards/", views.ward_list, name="dashboard-wards"),
     path("wards/<int:pk>/", views.ward_detail, name="dashboard-ward"),
     path("patients/", views.patient_list, name="dashboard-patients"),

@@ -2,25 +2,37 @@ import csv
 import datetime
 
 from django.contrib import messages
-from django.db.models import Avg, Count, Exists, FloatField, OuterRef, Q, Subquery
-from django.db.models.fields.json import KT
-from django.db.models.functions import Cast
+from django.db.models import Avg, Count, Exists, OuterRef, Q
 from django.http import FileResponse, HttpResponse, JsonResponse
 from django.shortcuts import get_object_or_404, redirect, render
+from django.templatetags.static import static
 from django.urls import reverse
 from django.utils import timezone
 from django.utils.dateparse import parse_datetime
 from django.views.decorators.cache import never_cache
 from django.views.decorators.http import require_POST
 
-from dashboard import alerts, reports
+from dashboard import alerts, board, reports
 from dashboard.access import patients_of, requires, robots_of, wards_of
+from dashboard.decision_log import decision_log
 from dashboard.exports import fhir_bundle, safe_cell, write_alerts, write_decisions
 from dashboard.forms import PatientForm, SurveyForm
 from dashboard.models import Alert, Survey
-from dashboard.timeline import moment, timeline
+from dashboard.timeline import moment, recorded_visits, timeline
 from robot.link import commands
-from robot.models import Decision, Observation, RobotSession, Visit
+from robot.models import (
+    CLINICAL_NOTES_MAX,
+    RECORDING_WORDS,
+    Decision,
+    Observation,
+    RobotSession,
+    Visit,
+)
+
+
+def favicon(request):
+    """Browsers ask for /favicon.ico whatever the page links; the icon is a static file."""
+    return redirect(static("favicon.svg"))
 
 
 @requires("robot.view_ward")
@@ -33,27 +45,18 @@ def ward_list(request):
 
 @requires("robot.view_ward")
 def ward_detail(request, pk):
-    """The live ward: a card per patient, open alerts and robots, updated over the socket."""
+    """The ward board: a tile per patient, most in need first, kept live over the socket."""
     ward = get_object_or_404(wards_of(request.user), pk=pk)
-    latest = (
-        Decision.objects.filter(patient=OuterRef("pk"))
-        .order_by("-ts")
-        .annotate(
-            valence=Cast(KT("perception__valence"), FloatField()),
-            call=Cast(KT("appraisal__call"), FloatField()),
-        )
-    )
-    patients = ward.patients.select_related("assigned_robot").annotate(
-        valence=Subquery(latest.values("valence")[:1]),
-        call=Subquery(latest.values("call")[:1]),
-        decided_at=Subquery(latest.values("ts")[:1]),
-    )
+    tiles = board.ward_board(ward)
     return render(
         request,
         "dashboard/ward_detail.html",
         {
             "ward": ward,
-            "patients": patients,
+            "tiles": tiles,
+            "sparks": {str(tile.patient.pk): tile.spark_points for tile in tiles},
+            "spark_window_ms": int(board.SPARK_WINDOW.total_seconds() * 1000),
+            "wall": request.GET.get("wall") == "1",
             "robots": _robots(request.user).filter(ward=ward),
             "alerts": alerts.open_alerts(ward.pk),
         },
@@ -122,23 +125,31 @@ def patient_list(request):
     )
 
 
+# The recordings listed on a patient's page: their latest visits' with frames kept.
+RECENT_VISITS = 20
+
+
 @requires("robot.view_patient")
 def patient_detail(request, pk):
+    """The patient's state now and their timeline first, then the decisions, the profile folded."""
     patient = get_object_or_404(
         patients_of(request.user).select_related("ward", "assigned_robot"), pk=pk
     )
     recordings = None
     if request.user.has_perm("robot.view_recording"):
-        kept = Count("observations", filter=~Q(observations__frame=""))
-        recordings = (
-            patient.visits.select_related("robot").annotate(frames=kept).filter(frames__gt=0)
-        )
-    decisions = patient.decisions.order_by("-ts")[:30]
-    surveys = patient.surveys.select_related("recorded_by")
+        recordings = recorded_visits(patient, RECENT_VISITS)
     return render(
         request,
         "dashboard/patient_detail.html",
-        {"patient": patient, "recordings": recordings, "decisions": decisions, "surveys": surveys},
+        {
+            "patient": patient,
+            "now": board.patient_now(patient),
+            "recordings": recordings,
+            "decision_log": decision_log(patient),
+            "surveys": patient.surveys.select_related("recorded_by")[:50],
+            "notes_max": CLINICAL_NOTES_MAX,
+            "recording_words": RECORDING_WORDS,
+        },
     )
 
 
@@ -188,7 +199,11 @@ def recording(request, pk, visit_id):
                 "actions": decision.actions if decision else [],
             }
         )
-    return render(request, "dashboard/recording.html", {"visit": visit, "frames": frames})
+    return render(
+        request,
+        "dashboard/recording.html",
+        {"visit": visit, "frames": frames, "recording_words": RECORDING_WORDS},
+    )
 
 
 @requires("robot.view_recording")

@@ -278,10 +278,13 @@ LOGGING = {
     "version": 1,
     "disable_existing_loggers": False,
     "formatters": {"plain": {"format": "%(asctime)s %(levelname)s %(name)s %(message)s"}},
+    "filters": {"one_line_for_refusals": {"()": "dashboard.logs.OneLineForRefusals"}},
     "handlers": {"console": {"class": "logging.StreamHandler", "formatter": "plain"}},
     "root": {"handlers": ["console"], "level": LOG_LEVEL},
     "loggers": {
         "django": {"level": "INFO" if LOG_LEVEL == "DEBUG" else LOG_LEVEL},
+        # A 403 or 404 is a line, not a traceback.
+        "django.request": {"filters": ["one_line_for_refusals"]},
         # One line per task is noise at 5 frames a second; failures are still logged.
         "celery.app.trace": {"level": "DEBUG" if LOG_LEVEL == "DEBUG" else "WARNING"},
         # Every sign-in would be a line; lockouts are warnings and still logged.

@@ -25,8 +25,8 @@ pytestmark = pytest.mark.django_db
 
 # Open to anyone: signing in and out, and the page an iPad opens to become the robot (it
 # proves itself with its token over the WebSocket, and the page carries nothing of a ward's),
-# and the home address, a redirect to the wards page (which asks for sign-in).
-PUBLIC = {"login", "logout", "robot-client", "dashboard-home"}
+# and the home address, a redirect to the wards page (which asks for sign-in), and the icon.
+PUBLIC = {"login", "logout", "robot-client", "dashboard-home", "favicon"}
 ROOT = Path(settings.BASE_DIR)
 
 
@@ -163,3 +163,25 @@ def test_production_settings_pass_the_deployment_checks(tmp_path):
     )
     assert result.returncode == 0, result.stdout + result.stderr
     assert "System check identified no issues" in result.stdout
+
+
+def test_a_refused_page_is_one_line_in_the_log_not_a_traceback(caplog, nobody):
+    import logging
+
+    client = Client(raise_request_exception=False)
+    client.force_login(nobody)
+    with caplog.at_level(logging.WARNING, logger="django.request"):
+        assert client.get(reverse("dashboard-wards")).status_code == 403
+    refused = [r for r in caplog.records if r.name == "django.request"]
+    assert refused and all(r.exc_info is None for r in refused)
+    assert "Forbidden" in refused[0].getMessage()
+    assert "Traceback" not in caplog.text
+
+
+def test_every_page_has_an_icon(client, nurse):
+    client.force_login(nurse)
+    page = client.get(reverse("dashboard-wards")).content.decode()
+    assert 'rel="icon" href="/static/favicon.svg"' in page
+    response = client.get("/favicon.ico")
+    assert response.status_code == 302 and response["Location"] == "/static/favicon.svg"
+    assert (ROOT / "static" / "favicon.svg").read_text().startswith("<svg")

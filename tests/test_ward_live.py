@@ -3,6 +3,7 @@
 import asyncio
 import math
 import os
+import re
 import threading
 
 from django.conf import settings
@@ -74,14 +75,29 @@ class NurseOnTheWard(SignedInNurse):
         banner = page.locator("#banner")
         expect(banner).to_be_visible(timeout=15_000)
         expect(banner).to_contain_text(f"Call from {self.patient.full_name}, room 5")
-        card = page.locator(f"#patient-{self.patient.pk}")
-        expect(card.locator('[data-field="mood"]')).to_have_text("distressed")
+        tile = page.locator(f"#patient-{self.patient.pk}")
+        expect(tile.locator('[data-field="mood"]')).to_have_text("distressed")
+        expect(tile.locator('[data-field="need"]')).to_contain_text("Call unanswered since")
+        # The sparkline grows from the socket's decisions, one point per five seconds.
+        spark = tile.locator("svg.spark")
+        page.wait_for_function(
+            f"Number(document.querySelector('#patient-{self.patient.pk} svg.spark')"
+            ".dataset.points) >= 2",
+            timeout=15_000,
+        )
+        assert len(spark.locator("polyline").get_attribute("points").split()) >= 2
 
         page.get_by_role("button", name="Acknowledge").click()
         expect(page.locator("#alerts")).to_contain_text("acknowledged")
         alert = Alert.objects.get()
         assert (alert.state, alert.acknowledged_by) == ("acknowledged", self.nurse)
         assert alert.priority == "high"
+        # Answered: its Acknowledge button goes, live, and the tile says so.
+        expect(page.get_by_role("button", name="Acknowledge")).to_be_hidden()
+        expect(tile.locator('[data-field="need"]')).to_contain_text("Call acknowledged")
+        # Server-rendered and live times read alike: 24-hour, never AM/PM or 12/16/2026.
+        text = page.locator("main").inner_text()
+        assert not re.search(r"\b(AM|PM)\b|\d+/\d+/\d{4}", text), text
 
 
 class NurseWatchingAPatient(SignedInNurse):

@@ -11,7 +11,7 @@ const traces = [
   { name: "called the nurses", mode: "markers", marker: { symbol: "triangle-up", size: 12, color: "#b3261e" } },
   { name: "smiled", mode: "markers", marker: { symbol: "star", size: 11, color: "#1e6b3a" } },
   { name: "recording started", mode: "markers", marker: { symbol: "square", size: 8, color: "#5b6675" } },
-].map((trace) => ({ x: [], y: [], type: "scattergl", mode: "lines", ...trace }));
+].map((trace) => ({ x: [], y: [], customdata: [], type: "scattergl", mode: "lines", ...trace }));
 
 function values(point) {
   const marker = (flag, value) => (flag ? value : null);
@@ -26,24 +26,37 @@ function values(point) {
   ];
 }
 
+// Points are drawn at the hospital's wall-clock time; each keeps its own moment (customdata).
 function add(points) {
-  const update = { x: traces.map(() => []), y: traces.map(() => []) };
+  const update = { x: traces.map(() => []), y: traces.map(() => []), customdata: traces.map(() => []) };
   for (const point of points) {
+    const x = RNATime.plotted(point.ts);
     values(point).forEach((value, index) => {
       if (value === null || value === undefined) return;
-      update.x[index].push(point.ts);
+      update.x[index].push(x);
       update.y[index].push(value);
+      update.customdata[index].push(point.ts);
     });
   }
   Plotly.extendTraces(box, update, traces.map((_, index) => index));
+}
+
+// The state line above the timeline follows the newest decision.
+function showNow(point) {
+  const now = document.getElementById("now");
+  if (!now) return;
+  now.className = `now mood-${point.mood.replace(/ /g, "-")}`;
+  now.querySelector('[data-field="mood"]').textContent = point.mood;
+  now.querySelector('[data-field="valence"]').textContent =
+    point.valence === null ? "" : `valence ${point.valence.toFixed(2)}`;
+  now.querySelector('[data-field="decision"]').replaceChildren(RNATime.element(point.ts, "ago"));
 }
 
 const layout = {
   margin: { t: 10, r: 10, b: 40, l: 40 },
   height: 360,
   yaxis: { range: [-1.05, 1.05], title: "valence / C" },
-  xaxis: {
-    type: "date",
+  xaxis: RNATime.axis({
     rangeselector: {
       buttons: [
         { count: 1, label: "1 min", step: "minute", stepmode: "backward" },
@@ -53,23 +66,20 @@ const layout = {
         { step: "all", label: "all" },
       ],
     },
-  },
+  }),
   legend: { orientation: "h" },
 };
 
-// Plotly gives a date axis' values as "2026-12-01 09:00:01.2", in UTC as the points were sent.
-const utc = (x) => new Date(`${String(x).replace(" ", "T")}Z`);
-
-async function showMoment(x) {
+async function showMoment(iso) {
   const panel = document.getElementById("moment");
   const field = (name) => panel.querySelector(`[data-field="${name}"]`);
-  const at = utc(x);
+  const at = new Date(iso);
   const response = await fetch(`${box.dataset.momentUrl}?at=${encodeURIComponent(at.toISOString())}`, {
     credentials: "same-origin",
   });
   const moment = await response.json();
   panel.hidden = false;
-  field("when").textContent = at.toLocaleString();
+  field("when").textContent = RNATime.full(at);
   field("explanation").replaceChildren();
   if (!moment.frame) {
     field("message").textContent = moment.message || moment.error;
@@ -77,7 +87,7 @@ async function showMoment(x) {
     field("recording").hidden = true;
     return;
   }
-  const seen = new Date(moment.ts).toLocaleTimeString();
+  const seen = RNATime.clock(moment.ts);
   const sound = moment.sound_db === null ? "sound not measured" : `${moment.sound_db.toFixed(0)} dB`;
   field("message").textContent = `The frame recorded at ${seen}, ${sound}.`;
   field("frame").src = moment.frame;
@@ -99,7 +109,7 @@ async function showMoment(x) {
 
 async function start() {
   await Plotly.newPlot(box, traces, layout, { responsive: true, displaylogo: false });
-  if (box.dataset.momentUrl) box.on("plotly_click", (event) => showMoment(event.points[0].x));
+  if (box.dataset.momentUrl) box.on("plotly_click", (event) => showMoment(event.points[0].customdata));
   const response = await fetch(`${box.dataset.url}?hours=24`, { credentials: "same-origin" });
   const data = await response.json();
   add(data.points);
@@ -116,6 +126,7 @@ function connect() {
     const message = JSON.parse(event.data);
     if (message.kind !== "decision" || String(message.data.patient) !== box.dataset.patient) return;
     add([message.data]);
+    showNow(message.data);
     box.dataset.points = String(Number(box.dataset.points || 0) + 1);
     document.getElementById("timeline-empty").hidden = true;
   };

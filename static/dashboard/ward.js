@@ -1,4 +1,4 @@
-// The live ward: alerts, patients' emotion states and robots, pushed over the ward socket.
+// The live ward: alerts and robots, pushed over the ward socket; the board's tiles listen too.
 const config = JSON.parse(document.getElementById("ward-config").textContent);
 const alertsList = document.getElementById("alerts");
 const banner = document.getElementById("banner");
@@ -75,16 +75,6 @@ const handlers = {
     );
     chime();
   },
-  decision(data) {
-    const card = document.getElementById(`patient-${data.patient}`);
-    if (!card) return;
-    card.className = `card mood-${data.mood.replace(" ", "-")}`;
-    card.querySelector('[data-field="mood"]').textContent = data.mood;
-    card.querySelector('[data-field="valence"]').textContent =
-      data.valence === null ? "" : `(${data.valence.toFixed(2)})`;
-    const when = new Date(data.ts).toLocaleTimeString();
-    card.querySelector('[data-field="decision"]').textContent = `${when}, call ${data.appraisal.call.toFixed(2)}`;
-  },
   "robot.online"(data) { robotState(data, true); },
   "robot.offline"(data) { robotState(data, false); },
 };
@@ -107,6 +97,8 @@ function connect() {
   socket.onmessage = (event) => {
     const message = JSON.parse(event.data);
     handlers[message.kind]?.(message.data);
+    // The board's tiles (board.js) follow the same messages.
+    document.dispatchEvent(new CustomEvent("ward:message", { detail: message }));
   };
   socket.onclose = () => {
     live.dataset.state = "reconnecting";
