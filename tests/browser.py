@@ -6,6 +6,7 @@ browser tests skip on a laptop; with RNA_REQUIRE_BROWSER=1 (CI) they fail instea
 
 import os
 import shutil
+from pathlib import Path
 
 import pytest
 
@@ -13,6 +14,9 @@ try:
     from playwright.sync_api import expect
 except ImportError:  # a laptop without Playwright: start_chromium skips (or fails in CI)
     expect = None
+else:
+    # Two cores shared by a live server, a worker and Chromium: a page may take a while.
+    expect.set_options(timeout=15_000)
 
 CHROMIUM = os.environ.get("RNA_CHROMIUM", "/usr/bin/chromium")
 CHROMIUM_ARGS = [
@@ -28,6 +32,12 @@ CHROMIUM_ARGS = [
     "--use-fake-ui-for-media-stream",
     "--use-fake-device-for-media-stream",
 ]
+
+
+# axe-core, pinned in package.json and installed by `make install` / `make test` (npm ci).
+AXE = Path(__file__).resolve().parent.parent / "node_modules" / "axe-core" / "axe.min.js"
+# The impacts an accessibility check refuses.
+AXE_REFUSED = ("serious", "critical")
 
 
 def _unavailable(reason: str):
@@ -60,3 +70,49 @@ def stop_chromium(playwright, browser) -> None:
         browser.close()
     finally:
         playwright.stop()
+
+
+def axe_violations(page) -> list[dict]:
+    """axe-core's serious and critical violations on the page as it is now."""
+    if not AXE.is_file():
+        _unavailable(f"no axe-core at {AXE} (make install, or npm ci)")
+    if not page.evaluate("typeof window.axe !== 'undefined'"):
+        page.add_script_tag(path=str(AXE))
+    results = page.evaluate("async () => await axe.run(document, {resultTypes: ['violations']})")
+    return [
+        {
+            "rule": v["id"],
+            "impact": v["impact"],
+            "help": v["help"],
+            "where": [node["target"] for node in v["nodes"]][:5],
+        }
+        for v in results["violations"]
+        if v["impact"] in AXE_REFUSED
+    ]
+
+
+# Layout facts, measured in the page: every element matching ``inner`` lies within the box of
+# its nearest ``outer`` ancestor (a pixel of rounding allowed).
+_OUTSIDE = """([inner, outer]) => {
+  const out = [];
+  const at = (r) => [r.left, r.top, r.right, r.bottom].map(Math.round).join(",");
+  for (const el of document.querySelectorAll(inner)) {
+    const box = el.closest(outer);
+    if (!box || el.offsetParent === null) continue;
+    const a = el.getBoundingClientRect(), b = box.getBoundingClientRect();
+    const spills = a.left < b.left - 1 || a.right > b.right + 1
+      || a.top < b.top - 1 || a.bottom > b.bottom + 1;
+    const name = `${el.tagName.toLowerCase()}#${el.id}.${el.className.baseVal ?? el.className}`;
+    if (spills) out.push(`${name} ${at(a)} outside ${at(b)}`);
+  }
+  return out;
+}"""
+
+
+def overflowing(page, inner: str, outer: str) -> list[str]:
+    """The ``inner`` elements that spill out of their ``outer`` box, described; [] when none."""
+    return page.evaluate(_OUTSIDE, [inner, outer])
+
+
+def page_overflows_sideways(page) -> bool:
+    return page.evaluate("document.documentElement.scrollWidth > window.innerWidth + 1")
