@@ -123,6 +123,7 @@ TEMPLATES = [
                 "django.contrib.auth.context_processors.auth",
                 "django.contrib.messages.context_processors.messages",
                 "dashboard.context_processors.role",
+                "dashboard.context_processors.time_zone",
             ],
         },
     },
@@ -255,6 +256,9 @@ ROBOT_CLOCK_BEHIND_S = env_int("RNA_CLOCK_BEHIND_S", 30, minimum=0)
 # An alert nobody acknowledges within this many seconds escalates to the ward's charge nurse
 # (every ward when it has none).
 ALERT_ESCALATE_AFTER_S = env_int("RNA_ALERT_ESCALATE_AFTER_S", 120, minimum=10)
+# A nurse's answer to an alert moves the weights of that patient ("patient") or of their
+# ward ("ward"), never every ward's.
+LEARNING_SCOPE = env_choice("RNA_LEARNING_SCOPE", "patient", {"patient", "ward"})
 # Frames kept in a visit's recording (consenting patients only) are deleted after this many days.
 RECORDING_RETENTION_DAYS = env_int("RNA_RECORDING_RETENTION_DAYS", 30, minimum=1)
 # Per-frame records (readings, the decision's trace) are kept this long; behaviour changes,
@@ -300,10 +304,13 @@ LOGGING = {
     "version": 1,
     "disable_existing_loggers": False,
     "formatters": {"plain": {"format": "%(asctime)s %(levelname)s %(name)s %(message)s"}},
+    "filters": {"one_line_for_refusals": {"()": "dashboard.logs.OneLineForRefusals"}},
     "handlers": {"console": {"class": "logging.StreamHandler", "formatter": "plain"}},
     "root": {"handlers": ["console"], "level": LOG_LEVEL},
     "loggers": {
         "django": {"level": "INFO" if LOG_LEVEL == "DEBUG" else LOG_LEVEL},
+        # A 403 or 404 is a line, not a traceback.
+        "django.request": {"filters": ["one_line_for_refusals"]},
         # One line per task is noise at 5 frames a second; failures are still logged.
         "celery.app.trace": {"level": "DEBUG" if LOG_LEVEL == "DEBUG" else "WARNING"},
         # Every sign-in would be a line; lockouts are warnings and still logged.

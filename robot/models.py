@@ -6,6 +6,7 @@ import secrets
 
 from django.conf import settings
 from django.core.exceptions import ValidationError
+from django.core.validators import MaxLengthValidator
 from django.db import models, transaction
 from django.urls import reverse
 from django.utils import timezone
@@ -14,6 +15,13 @@ from robot import events
 from robot.cognition.cognitive_appraisal import Weights, WeightsError
 
 TOKEN_PREFIX = "rna_"
+
+# What recording keeps, in the words the consent question and the recordings page both use.
+RECORDING_WORDS = (
+    "While recording, the robot keeps camera frames of the visit; sound is never kept, "
+    "only its level."
+)
+CLINICAL_NOTES_MAX = 4000
 
 
 class Ward(models.Model):
@@ -106,10 +114,21 @@ class Patient(models.Model):
     date_of_birth = models.DateField()
     ward = models.ForeignKey(Ward, on_delete=models.PROTECT, related_name="patients")
     room = models.CharField(max_length=20)
-    clinical_notes = models.TextField(blank=True)
+    # A TextField with a limit, not a varchar: notes written before the limit stay readable.
+    clinical_notes = models.TextField(
+        blank=True,
+        max_length=CLINICAL_NOTES_MAX,
+        validators=[
+            MaxLengthValidator(
+                CLINICAL_NOTES_MAX,
+                message="Keep the clinical notes to %(limit_value)s characters "
+                "(%(show_value)s now).",
+            )
+        ],
+    )
     consent_to_recording = models.BooleanField(
         default=False,
-        help_text="The patient agreed that the robot may keep frames and sound of their visits.",
+        help_text=f"The patient agreed to recording. {RECORDING_WORDS}",
     )
     assigned_robot = models.ForeignKey(
         Robot, on_delete=models.SET_NULL, null=True, blank=True, related_name="patients"
@@ -190,6 +209,14 @@ class RobotSession(models.Model):
 
     class Meta:
         ordering = ["-started_at"]
+        indexes = [
+            # "Is the robot online?" on every ward board: its open session, whatever its history.
+            models.Index(
+                fields=["robot"],
+                condition=models.Q(ended_at__isnull=True),
+                name="robot_open_session",
+            )
+        ]
 
     def __str__(self) -> str:
         return f"session {self.key[:8]} of {self.robot.name}"
@@ -287,11 +314,10 @@ class Observation(models.Model):
                 condition=models.Q(status="pending"),
                 name="observation_pending_by_visit",
             ),
-            # Recorded frames are few among a month of observations: find them without a scan.
+            # Recorded frames are few among a month of observations: a patient's page counts
+            # each recent visit's kept frames without a scan.
             models.Index(
-                fields=["visit", "ts"],
-                condition=~models.Q(frame=""),
-                name="observation_recorded_by_visit",
+                fields=["visit", "ts"], condition=~models.Q(frame=""), name="recorded_frame"
             ),
             models.Index(fields=["ts"], name="observation_by_ts"),
         ]
@@ -364,7 +390,7 @@ class WeightProfile(models.Model):
         ]
 
     def __str__(self) -> str:
-        return f"weights for {self.scope}: {self.w_ea:g} / {self.w_fkbs:g} / {self.w_p:g}"
+        return f"weights for {self.scope}: {self.w_ea:.2f} / {self.w_fkbs:.2f} / {self.w_p:.2f}"
 
     def save(self, *args, **kwargs) -> None:
         # Checked on every save, not only in forms: a profile that does not sum to 1 never exists.
@@ -423,7 +449,10 @@ class WeightChange(models.Model):
         ordering = ["-changed_at", "-pk"]
 
     def __str__(self) -> str:
-        return f"{self.profile.scope}: {self.before} -> {self.after} ({self.reason})"
+        def shown(weights: dict) -> str:
+            return " / ".join(f"{weights[unit]:.2f}" for unit in ("ea", "fkbs", "p"))
+
+        return f"{self.profile.scope}: {shown(self.before)} -> {shown(self.after)} ({self.reason})"
 
 
 class KnowledgeFact(models.Model):

@@ -8,7 +8,7 @@ from django.conf import settings
 from django.contrib.auth import get_user_model
 from django.urls import reverse
 
-from dashboard.models import Draft
+from dashboard.models import AuditEntry, Draft
 from dashboard.roles import EXPERT, assign_role
 from dashboard.workbench import spec as specs
 
@@ -103,6 +103,28 @@ class ExpertTriesAChange(SignedInExpert):
         expect(page.locator('#sandbox-appraisal tr[data-behaviour="call"]')).to_contain_text("yes")
 
 
+class ExpertNudgesATermByKeyboard(SignedInExpert):
+    def test_a_run_of_arrow_presses_is_one_save_of_the_value_shown(self):
+        page = self.open_a_draft_of_the_baseline()
+        page.locator("#mf-variable").select_option("emotion")
+        page.locator("#mf-term").select_option("negative")
+        edits = AuditEntry.objects.filter(action="term.changed")
+        slider = page.get_by_label("negative c slider")
+        slider.focus()
+        for _ in range(25):
+            page.keyboard.press("ArrowRight")
+        expect(page.locator("#mf-message")).to_have_text("Saved emotion.negative.")
+        shown = page.get_by_label("negative c", exact=True).input_value()
+        stored = specs.variable(Draft.objects.get().spec, "emotion")[1]["terms"][0]["params"]
+        assert stored[2] == float(shown) == pytest.approx(-0.5)
+        assert edits.count() == 1
+        assert page.locator("#mf-params").get_attribute("data-saves") == "1"
+        # Saved without losing the place: the slider keeps the keyboard focus.
+        assert page.evaluate("document.activeElement.getAttribute('aria-label')") == (
+            "negative c slider"
+        )
+
+
 class ExpertPublishesAndRollsBack(SignedInExpert):
     def test_a_saved_and_activated_version_makes_the_next_decision_and_rolls_back(self):
         baseline = RuleBaseVersion.objects.get(is_active=True)
@@ -156,8 +178,8 @@ class ExpertReplaysTheRecordings(SignedInExpert):
 
         form = page.locator("#replay-title + form")
         form.get_by_label("Patient").select_option(str(self.patient.pk))
-        form.get_by_label("From").fill("2026-11-30T00:00")
-        form.get_by_label("to").fill("2026-12-02T00:00")
+        form.get_by_label("From").fill("30 Nov 2026 00:00")
+        form.get_by_label("to").fill("2 Dec 2026 00:00")
         form.get_by_role("button", name="Replay").click()
         expect(page.locator("#replay-state")).to_have_text(
             "done: 100 of 100 observations", timeout=15_000
@@ -174,13 +196,19 @@ class ExpertSharesTheWeights(SignedInExpert):
         page = self.sign_in()
         page.goto(self.live_server_url + reverse("workbench-weight-profile", args=[profile.pk]))
         self.drag(page.get_by_label("W_FKBS (rules) slider"), 0.8)
-        expect(page.locator("#weights-sum")).to_have_text("1")
+        expect(page.locator("#weights-sum")).to_have_text("1.00")
         page.get_by_label("Reason").fill("trust the rules more")
         page.get_by_role("button", name="Save the weights").click()
         expect(page.locator(".message.success")).to_contain_text("Saved the weights")
         profile.refresh_from_db()
         assert 0.75 < profile.w_fkbs < 0.85
         # The other two keep their proportion (1:1) and all three sum to 1.
-        assert profile.w_ea == pytest.approx(profile.w_p, abs=1e-6)
+        assert profile.w_ea == pytest.approx(profile.w_p, abs=0.011)
+        # Two decimals, as shown.
+        assert [round(w, 2) for w in (profile.w_ea, profile.w_fkbs, profile.w_p)] == [
+            profile.w_ea,
+            profile.w_fkbs,
+            profile.w_p,
+        ]
         assert profile.w_ea + profile.w_fkbs + profile.w_p == pytest.approx(1, abs=1e-9)
         expect(page.locator("#weight-changes")).to_contain_text("trust the rules more")

@@ -77,10 +77,6 @@ class Migration(migrations.Migration):
         ),
         migrations.AddIndex(
             model_name='observation',
-            index=models.Index(condition=models.Q(('frame', ''), _negated=True), fields=['visit', 'ts'], name='observation_recorded_by_visit'),
-        ),
-        migrations.AddIndex(
-            model_name='observation',
             index=models.Index(fields=['ts'], name='observation_by_ts'),
         ),
         migrations.AddField(
