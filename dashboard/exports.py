@@ -228,7 +228,8 @@ def minute_rows(minutes) -> Iterator[str]:
                 _number(row.valence_max),
                 _number(row.readings.get("sound", [None])[0]),
                 _number(row.readings.get("head", [None])[0]),
-                *(_number(v) for v in (row.appraisal.get("call") or [None, None])),
+                _number(row.call_mean),
+                _number(row.call_max),
                 row.calls,
             ]
 

@@ -279,6 +279,9 @@ class ReplayRun(models.Model):
     status = models.CharField(max_length=8, choices=Status.choices, default=Status.PENDING)
     done = models.PositiveIntegerField(default=0)
     total = models.PositiveIntegerField(default=0)
+    heartbeat_at = models.DateTimeField(
+        null=True, blank=True, help_text="When the run last moved: a worker that died stops it."
+    )
     result = models.JSONField(null=True, blank=True)
     error = models.TextField(blank=True)
 

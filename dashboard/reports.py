@@ -1,8 +1,10 @@
 """A patient's report for a period: emotion states by day, alerts and how fast nurses answered,
 what the robot decided, and the patient's survey answers.
 
-The figures are counted in the database (one grouped query per table), so a report over
-months of decisions stays fast.
+The figures come from the history's per-minute rollups for what has been rolled up (robot.history:
+about 1,440 rows a day, whatever the frame rate) and from the per-frame decisions only for the
+last minutes since, counted in the database; so a report over months stays fast, and it stays
+the same after the per-frame records are gone.
 """
 
 import datetime
@@ -16,7 +18,7 @@ from django.utils import timezone
 
 from dashboard import timefmt
 from dashboard.models import Alert
-from robot.models import Decision
+from robot.models import Decision, HistoryMark, MinuteRollup
 
 MAX_DAYS = 366
 MOODS = ("distressed", "calm", "content", "not read")
@@ -85,21 +87,67 @@ def _with_mood(decisions):
     )
 
 
-def mood_by_day(patient, period: Period) -> dict[str, list[int]]:
-    """For each emotion state, how many decisions of each day of the period read it."""
-    decisions = Decision.objects.filter(patient=patient, ts__gte=period.start, ts__lt=period.end)
-    counts = (
+def _rolled_until(period: Period) -> datetime.datetime:
+    """Where the rolled-up part of the period ends and the per-frame part begins."""
+    mark = HistoryMark.objects.filter(name="rolled_up").values_list("at", flat=True).first()
+    if mark is None:
+        return period.start
+    return min(max(mark, period.start), period.end)
+
+
+@dataclass
+class Counts:
+    """What the robot read and did over the period, frame by frame."""
+
+    moods: dict[str, list[int]]
+    behaviour: dict[str, int]
+
+    @property
+    def frames(self) -> int:
+        return sum(sum(counts) for counts in self.moods.values())
+
+
+def counts(patient, period: Period) -> Counts:
+    """For each emotion state, how many frames of each day read it; and for each behaviour, in
+    how many frames it was in force."""
+    index = {day: n for n, day in enumerate(period.days)}
+    moods = {mood: [0] * len(index) for mood in MOODS}
+    behaviour: dict[str, int] = {}
+    split = _rolled_until(period)
+    minutes = MinuteRollup.objects.filter(
+        patient=patient, minute__gte=period.start, minute__lt=split
+    )
+    for minute, by_mood, in_force in minutes.values_list("minute", "moods", "behaviour").iterator(
+        chunk_size=2000
+    ):
+        day = timezone.localdate(minute)
+        if day in index:
+            for mood, frames in by_mood.items():
+                moods[mood][index[day]] += frames
+        for name, frames in in_force.items():
+            behaviour[name] = behaviour.get(name, 0) + frames
+    decisions = Decision.objects.filter(patient=patient, ts__gte=split, ts__lt=period.end)
+    grouped = (
         _with_mood(decisions)
         .annotate(day=TruncDate("ts"))
         .values("day", "mood")
         .annotate(n=Count("pk"))
     )
-    index = {day: n for n, day in enumerate(period.days)}
-    series = {mood: [0] * len(index) for mood in MOODS}
-    for row in counts:
+    for row in grouped:
         if row["day"] in index:
-            series[row["mood"]][index[row["day"]]] = row["n"]
-    return series
+            moods[row["mood"]][index[row["day"]]] += row["n"]
+    # Actions are a short list per decision; counting them here keeps the query portable.
+    for names, expression in decisions.values_list("actions", "expression").iterator():
+        for name in names:
+            behaviour[name] = behaviour.get(name, 0) + 1
+        if expression == "smile":
+            behaviour["smile"] = behaviour.get("smile", 0) + 1
+    return Counts(moods, behaviour)
+
+
+def mood_by_day(patient, period: Period) -> dict[str, list[int]]:
+    """For each emotion state, how many frames of each day of the period read it."""
+    return counts(patient, period).moods
 
 
 def alerts_in(patient, period: Period):
@@ -130,13 +178,8 @@ class PatientReport:
 
 
 def patient_report(patient, period: Period) -> PatientReport:
-    decisions = Decision.objects.filter(patient=patient, ts__gte=period.start, ts__lt=period.end)
-    moods = mood_by_day(patient, period)
-    actions: dict[str, int] = {}
-    # Actions are a short list per decision; counting them here keeps the query portable.
-    for names in decisions.values_list("actions", flat=True).iterator():
-        for name in names:
-            actions[name] = actions.get(name, 0) + 1
+    counted = counts(patient, period)
+    actions = {name: n for name, n in counted.behaviour.items() if name != "smile"}
     alerts = list(alerts_in(patient, period))
     for alert in alerts:
         alert.response_s = seconds_between(alert.raised_at, alert.acknowledged_at)
@@ -155,10 +198,10 @@ def patient_report(patient, period: Period) -> PatientReport:
     return PatientReport(
         patient=patient,
         period=period,
-        mood_by_day=moods,
-        decisions=sum(sum(counts) for counts in moods.values()),
+        mood_by_day=counted.moods,
+        decisions=counted.frames,
         actions=actions,
-        smiles=decisions.filter(expression="smile").count(),
+        smiles=counted.behaviour.get("smile", 0),
         alerts=alerts,
         outcomes=outcomes,
         median_response_s=statistics.median(answered) if answered else None,

@@ -27,6 +27,11 @@ urlpatterns = [
     path("patients/<int:pk>/surveys/new/", views.survey_create, name="dashboard-survey-new"),
     path("patients/<int:pk>/report/", views.patient_report, name="dashboard-patient-report"),
     path("patients/<int:pk>/fhir.json", views.patient_fhir, name="dashboard-patient-fhir"),
+    path(
+        "patients/<int:pk>/episodes/<int:episode>/",
+        views.patient_episode,
+        name="dashboard-episode",
+    ),
     path("exports/decisions.csv", views.decisions_csv, name="dashboard-decisions-csv"),
     path("exports/alerts.csv", views.alerts_csv, name="dashboard-alerts-csv"),
     path("exports/episodes.csv", views.episodes_csv, name="dashboard-episodes-csv"),

@@ -1,6 +1,7 @@
 import csv
 import datetime
 
+from django.conf import settings
 from django.contrib import messages
 from django.db.models import Avg, Count, Exists, OuterRef, Q
 from django.http import FileResponse, Http404, HttpResponse, JsonResponse, StreamingHttpResponse
@@ -15,7 +16,7 @@ from django.views.decorators.http import require_POST
 
 from dashboard import alerts, board, reports
 from dashboard.access import patients_of, requires, robots_of, wards_of
-from dashboard.decision_log import decision_log
+from dashboard.episode_log import driving_rules, episode_decisions, episode_log, retained_from
 from dashboard.exports import (
     BULK_TYPES,
     alert_rows,
@@ -167,10 +168,37 @@ def patient_detail(request, pk):
             "patient": patient,
             "now": board.patient_now(patient),
             "recordings": recordings,
-            "decision_log": decision_log(patient),
+            "episode_log": episode_log(patient),
+            "timeline_windows": TIMELINE_WINDOWS,
             "surveys": patient.surveys.select_related("recorded_by")[:50],
             "notes_max": CLINICAL_NOTES_MAX,
             "recording_words": RECORDING_WORDS,
+        },
+    )
+
+
+# The periods the patient's timeline offers (hours, words); any up to a month is answered.
+TIMELINE_WINDOWS = [(1, "hour"), (24, "day"), (24 * 7, "week"), (24 * 30, "30 days")]
+
+
+@requires("robot.view_patient")
+def patient_episode(request, pk, episode):
+    """One episode: what it was, what drove it, and its decisions while they are kept."""
+    patient = get_object_or_404(patients_of(request.user), pk=pk)
+    episode = get_object_or_404(
+        Episode.objects.select_related("visit__robot"), pk=episode, patient=patient
+    )
+    decisions = episode_decisions(episode)
+    return render(
+        request,
+        "dashboard/episode_detail.html",
+        {
+            "patient": patient,
+            "episode": episode,
+            "rules": driving_rules(episode),
+            "decisions": decisions,
+            "retained": episode.ended_at >= retained_from(),
+            "retention_hours": settings.RAW_RETENTION_HOURS,
         },
     )
 

@@ -28,6 +28,10 @@ def create_app(name: str = "rna") -> Celery:
         "purge-expired-recordings": {"task": "robot.purge_recordings", "schedule": 24 * 3600},
         "escalate-overdue-alerts": {"task": "dashboard.escalate_overdue_alerts", "schedule": 10},
         "keep-history": {"task": "robot.keep_history", "schedule": 300},
+        "fail-abandoned-replays": {
+            "task": "dashboard.workbench.fail_abandoned_replays",
+            "schedule": 60,
+        },
         "requeue-stranded-observations": {
             "task": "robot.requeue_stranded_observations",
             "schedule": 30,

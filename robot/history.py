@@ -142,9 +142,11 @@ class _Minute:
         self.appraisal: dict[str, list[float]] = defaultdict(list)
         self.behaviour: dict[str, int] = defaultdict(int)
         self.missing: dict[str, int] = defaultdict(int)
-        self.calls = 0
+        self.calls = self.smiles = self.recordings = 0
 
-    def add(self, perception, inputs, appraisal, actions, expression, call_raised, emotions):
+    def add(
+        self, perception, inputs, appraisal, actions, expression, call_raised, changes, emotions
+    ):
         self.frames += 1
         valence = perception.get("valence")
         self.moods[mood_of(valence)] += 1
@@ -169,26 +171,38 @@ class _Minute:
         if expression == "smile":
             self.behaviour["smile"] += 1
         self.calls += int(call_raised)
+        self.smiles += int((changes or {}).get("smile") == "started")
+        self.recordings += int((changes or {}).get("record") == "started")
 
     def row(self, patient_id: int, minute: datetime.datetime) -> MinuteRollup:
-        def stats(values: list[float]) -> list:
-            return [round(sum(values) / len(values), 4), min(values), max(values), len(values)]
+        def mean(values: list[float]) -> float | None:
+            return round(sum(values) / len(values), 4) if values else None
 
+        def stats(values: list[float]) -> list:
+            return [mean(values), min(values), max(values), len(values)]
+
+        columns: dict[str, float | None] = {}
+        for behaviour in BEHAVIOURS:
+            values = self.appraisal.get(behaviour, [])
+            columns[f"{behaviour}_mean"] = mean(values)
+            columns[f"{behaviour}_max"] = max(values, default=None)
+        for modality in MODALITIES:
+            columns[f"{modality}_negative"] = mean(self.readings.get(f"{modality}_negative", []))
         return MinuteRollup(
             patient_id=patient_id,
             minute=minute,
             frames=self.frames,
             moods=dict(self.moods),
-            valence_mean=round(sum(self.valences) / len(self.valences), 4)
-            if self.valences
-            else None,
+            valence_mean=mean(self.valences),
             valence_min=min(self.valences, default=None),
             valence_max=max(self.valences, default=None),
             readings={name: stats(values) for name, values in self.readings.items()},
-            appraisal={b: [round(sum(v) / len(v), 4), max(v)] for b, v in self.appraisal.items()},
             behaviour=dict(self.behaviour),
             missing=dict(self.missing),
             calls=self.calls,
+            smiles=self.smiles,
+            recordings=self.recordings,
+            **columns,
         )
 
 
@@ -208,6 +222,7 @@ def roll_up_minutes(start: datetime.datetime, end: datetime.datetime) -> int:
             "actions",
             "expression",
             "call_raised",
+            "changes",
             "observation__emotions",
         )
     )

@@ -619,8 +619,18 @@ class MinuteRollup(models.Model):
     valence_max = models.FloatField(null=True, blank=True)
     # reading -> [mean, min, max, frames]: sound, head, each modality's negative share
     readings = models.JSONField(default=dict)
-    # behaviour -> [mean C, max C]
-    appraisal = models.JSONField(default=dict)
+    # What the timeline draws over long windows, as columns the database can aggregate.
+    face_negative = models.FloatField(null=True, blank=True)
+    speech_negative = models.FloatField(null=True, blank=True)
+    gesture_negative = models.FloatField(null=True, blank=True)
+    call_mean = models.FloatField(null=True, blank=True)
+    call_max = models.FloatField(null=True, blank=True)
+    smile_mean = models.FloatField(null=True, blank=True)
+    smile_max = models.FloatField(null=True, blank=True)
+    record_mean = models.FloatField(null=True, blank=True)
+    record_max = models.FloatField(null=True, blank=True)
+    smiles = models.PositiveIntegerField(default=0, help_text="Smiles that started.")
+    recordings = models.PositiveIntegerField(default=0, help_text="Recordings that started.")
     # action or "smile" -> frames it was in force
     behaviour = models.JSONField(default=dict)
     # input -> frames it was not measured

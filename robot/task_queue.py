@@ -1,7 +1,7 @@
 """Hand a Celery task its work once the records it reads are committed.
 
 With Redis the task goes to the workers. In-process (the embedded default) it runs on
-one thread of its own, in order like a worker with concurrency 1, awaited by the
+the thread of its queue, in order like a worker with concurrency 1, awaited by the
 server's event loop: not on the loop, which would freeze every socket, and not on the
 thread that Channels shares with all consumers' database calls, which would stall them.
 Only this module knows the mode; the task code is the same under a real worker.
@@ -57,16 +57,25 @@ class TaskThread(Executor):
                 future.set_exception(error)
 
 
-_task_thread = TaskThread()
+# One thread for each queue, as workers take them: a long replay on ``default`` never holds up
+# the robots' frames on ``perception``.
+_task_threads: dict[str, TaskThread] = {}
 _server_loop: asyncio.AbstractEventLoop | None = None
 # The loop keeps only weak references to its tasks; these keep running tasks alive.
 _running: set[asyncio.Task] = set()
 
 
 def _new_task_thread_after_fork() -> None:
-    # A forked server process inherits the executor but not its thread.
-    global _task_thread
-    _task_thread = TaskThread()
+    # A forked server process inherits the executors but not their threads.
+    _task_threads.clear()
+
+
+def task_thread(task) -> TaskThread:
+    """The in-process thread of the task's queue."""
+    queue = task.app.amqp.router.route({}, task.name)["queue"].name
+    if queue not in _task_threads:
+        _task_threads[queue] = TaskThread(f"rna-task-{queue}")
+    return _task_threads[queue]
 
 
 os.register_at_fork(after_in_child=_new_task_thread_after_fork)
@@ -144,7 +153,7 @@ def _start_on_loop(loop: asyncio.AbstractEventLoop, task, args: tuple) -> None:
 
 
 async def _await_in_process(task, args: tuple) -> None:
-    run = DatabaseSyncToAsync(_run_in_process, thread_sensitive=False, executor=_task_thread)
+    run = DatabaseSyncToAsync(_run_in_process, thread_sensitive=False, executor=task_thread(task))
     await run(task, args)
 
 

@@ -9,7 +9,7 @@ from django.core.files.base import ContentFile
 from django.urls import reverse
 
 from dashboard.models import Draft, ReplayRun, Survey
-from robot.cognition.pipeline import decide
+from robot.pipeline import decide
 from robot.models import Visit
 from tests.browser import axe_violations, expect
 from tests.cognition import observe

@@ -65,13 +65,13 @@ def test_a_minute_rolls_up_its_frames_and_rolling_up_again_changes_nothing(visit
     assert second.moods.get("distressed", 0) >= 30
     assert second.calls == 1
     assert second.valence_min < -0.5
-    assert second.appraisal["call"][1] >= 0.4
+    assert second.call_max >= 0.4 and second.call_mean < second.call_max
     assert set(second.readings) >= {"sound", "head", "face_negative"}
-    before = [(r.minute, r.frames, r.moods, r.readings, r.appraisal) for r in rows]
+    before = [(r.minute, r.frames, r.moods, r.readings, r.call_max) for r in rows]
     HistoryMark.objects.all().delete()
     history.roll_up(now=long_after())
     after = [
-        (r.minute, r.frames, r.moods, r.readings, r.appraisal)
+        (r.minute, r.frames, r.moods, r.readings, r.call_max)
         for r in MinuteRollup.objects.filter(patient=visit.patient)
     ]
     assert after == before
@@ -150,3 +150,22 @@ def test_a_purge_stopped_midway_goes_on_from_where_it_was(visit, monkeypatch):
     # Again: nothing more to do, nothing more removed.
     assert history.purge(now=long_after()) == 0
     assert Observation.objects.count() == len(kept)
+
+
+def test_a_report_reads_the_same_before_and_after_the_raw_records_go(visit, settings):
+    from dashboard.reports import Period, patient_report
+
+    settings.TIME_ZONE = "UTC"
+    a_visit_with_distress(visit)
+    day = START.date()
+    period = Period(day, day)
+    before = patient_report(visit.patient, period)
+    history.keep_history(now=long_after())
+    after = patient_report(visit.patient, period)
+    assert (after.mood_by_day, after.decisions, after.actions, after.smiles) == (
+        before.mood_by_day,
+        before.decisions,
+        before.actions,
+        before.smiles,
+    )
+    assert after.decisions > Decision.objects.count()

@@ -157,18 +157,18 @@ class ThePatientPage(InChromium):
             expect(page.locator("#timeline .main-svg").first).to_be_visible()
             expect(page.locator("#live")).to_have_text("live")
             now, timeline = box(page, "#now"), box(page, "#timeline")
-            decisions, profile = box(page, "#decisions"), box(page, "#profile")
-            assert now["y"] < timeline["y"] < decisions["y"] < profile["y"], name
+            episodes, profile = box(page, "#episodes"), box(page, "#profile")
+            assert now["y"] < timeline["y"] < episodes["y"] < profile["y"], name
             # The timeline starts above the fold, on a phone too.
             assert timeline["y"] < viewport["height"], name
             expect(page.locator("#now")).to_contain_text("distressed")
             expect(page.locator("#now")).to_contain_text("Call unanswered")
             expect(page.locator("#profile")).not_to_have_attribute("open", "")
             expect(page.locator("#profile dl")).to_be_hidden()
-            # Thirty decisions that read the same are one row or two, not thirty.
-            rows = page.locator("#decisions > li")
+            # Thirty decisions that read the same are an episode or two, not thirty rows.
+            rows = page.locator("#episodes > li")
             assert 1 <= rows.count() <= 4
-            expect(rows.first).to_contain_text("decisions")
+            expect(rows.first).to_contain_text("frames")
             assert not page_overflows_sideways(page), name
             assert overflowing(page, "#timeline .main-svg", "main") == [], name
             assert overflowing(page, "#now > *", "#now") == [], name

@@ -102,7 +102,7 @@ def test_a_server_stopping_while_a_task_waits_for_its_loop_exits_at_once():
     # decision; the task thread must not hold the process open (Ctrl-C on make demo).
     script = (
         "import threading, sys; from robot import task_queue; "
-        "task_queue._task_thread.submit(threading.Event().wait); "
+        "task_queue.TaskThread().submit(threading.Event().wait); "
         "print('stopping'); sys.exit(0)"
     )
     started = time.monotonic()

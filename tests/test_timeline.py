@@ -51,10 +51,15 @@ def test_the_timeline_refuses_a_bad_period_and_strangers(client, nurse, nobody, 
     assert client.get(url).status_code == 403
 
 
-def test_the_patient_page_explains_each_decision(client, nurse, visit):
+def test_the_patient_page_opens_each_episode_onto_its_explained_decisions(client, nurse, visit):
+    from robot.models import Episode
+
     stream(visit, 0, 3, face="distressed")
     client.force_login(nurse)
     page = client.get(visit.patient.get_absolute_url()).content.decode()
     assert "vendor/plotly.min.js" in page
-    assert "Rule 1 fired at 1.00: IF emotion IS negative" in page
     assert "call nurses" in page or "record data" in page
+    episode = Episode.objects.filter(patient=visit.patient).latest("started_at")
+    url = reverse("dashboard-episode", args=[visit.patient.pk, episode.pk])
+    assert url in page
+    assert "Rule 1 fired at 1.00: IF emotion IS negative" in client.get(url).content.decode()

@@ -28,6 +28,14 @@ def sum_of(values) -> int:
     return sum(values)
 
 
+@register.simple_tag
+def when_span(first, last):
+    """``13:26:58–13:27:44`` (dashboard.timefmt.span), in a ``<time>`` element."""
+    return format_html(
+        '<time datetime="{}">{}</time>', first.isoformat(), timefmt.span(first, last)
+    )
+
+
 @register.filter
 def explanation(decision) -> list[str]:
     """The decision in words, line by line."""

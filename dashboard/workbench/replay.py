@@ -5,11 +5,23 @@ decision step live decisions use (``robot.cognition.step.decide``), with the wei
 decision used and the ward's facts, on the observations' own timestamps, writing nothing. So
 with the rule base that decided them it gives exactly the recorded decisions. ``compare`` sets
 the two side by side.
+
+A day of one robot is about 400,000 rows, so ``run`` reads them in chunks of what the step needs
+(never one cursor held open across the run), writes its progress in short transactions (on
+SQLite the robots' frames are being stored meanwhile), keeps a heartbeat, so that a run whose
+worker died is marked failed (``fail_abandoned``), and holds its window against the history's
+purge until it is done. Only per-frame records within the retention window can be replayed;
+the result says which part of the period asked for lies beyond it.
 """
 
-from collections.abc import Callable, Iterable
+import datetime
+import time
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from typing import Any
 
-from django.db import transaction
+from django.conf import settings
+from django.db import OperationalError, transaction
 from django.db.models import Q
 from django.utils import timezone
 
@@ -19,40 +31,135 @@ from robot.cognition.cognitive_appraisal import Weights
 from robot.cognition.step import Knowledge, Percept, VisitState
 from robot.knowledge import rule_bases
 from robot.knowledge.facts import facts_for
-from robot.models import Observation, Visit
+from robot.models import HistoryHold, Observation, Visit
 
 # A call that starts within this many seconds of a recorded one is the same call, moved.
 MOVED_WITHIN_S = 120.0
 MAX_ROWS = 300
 PROGRESS_EVERY = 100
+# Progress is written at most this often (a day is some 400,000 rows).
+PROGRESS_WRITE_S = 1.0
+CHUNK = 2000
+# A run that has not moved for this long has lost its worker.
+ABANDONED_AFTER = datetime.timedelta(minutes=3)
+
+
+@dataclass(frozen=True)
+class Recorded:
+    """One decided observation as replay reads it: what the step needs, and what was decided."""
+
+    observation: int
+    visit: int
+    ward: int
+    ts: datetime.datetime
+    emotions: Any
+    sound_db: float | None
+    head_pitch: float | None
+    user_action: str
+    environment: Any
+    weights: dict
+    appraisal: dict
+    actions: list
+    expression: str
+    call_raised: bool
+
+    @classmethod
+    def of(cls, observation) -> "Recorded":
+        decision = observation.decision
+        return cls(
+            observation.pk,
+            observation.visit_id,
+            observation.visit.patient.ward_id,
+            observation.ts,
+            observation.emotions,
+            observation.sound_db,
+            observation.head_pitch,
+            observation.user_action,
+            observation.environment,
+            decision.weights,
+            decision.appraisal,
+            decision.actions,
+            decision.expression,
+            decision.call_raised,
+        )
+
+    def percept(self) -> Percept:
+        return Percept(
+            ts=self.ts.timestamp(),
+            emotions=self.emotions,
+            sound_db=self.sound_db,
+            head_pitch=self.head_pitch,
+            user_action=self.user_action,
+            environment=self.environment,
+        )
+
+
+FIELDS = (
+    "pk",
+    "visit_id",
+    "visit__patient__ward_id",
+    "ts",
+    "emotions",
+    "sound_db",
+    "head_pitch",
+    "user_action",
+    "environment",
+    "decision__weights",
+    "decision__appraisal",
+    "decision__actions",
+    "decision__expression",
+    "decision__call_raised",
+)
+
+
+def recorded_rows(observations, chunk: int = CHUNK) -> Iterator[Recorded]:
+    """The observations (ordered by visit, ts, pk) as ``Recorded``, read a chunk at a time: each
+    chunk a query of its own, picking up after the last one's key."""
+    after = None
+    while True:
+        rows = observations.order_by("visit_id", "ts", "pk")
+        if after is not None:
+            visit, ts, pk = after
+            rows = rows.filter(
+                Q(visit_id__gt=visit)
+                | Q(visit_id=visit, ts__gt=ts)
+                | Q(visit_id=visit, ts=ts, pk__gt=pk)
+            )
+        batch = list(rows.values_list(*FIELDS)[:chunk])
+        for row in batch:
+            yield Recorded(*row)
+        if len(batch) < chunk:
+            return
+        after = (batch[-1][1], batch[-1][3], batch[-1][0])
 
 
 def replay(
-    observations: Iterable[Observation],
+    observations: Iterable,
     rule_base: rule_bases.CompiledRuleBase,
     facts: Callable[[int], dict],
     progress: Callable[[int], None] | None = None,
 ):
     """Yield one replayed decision (a dict) per decided observation, visit by visit in order.
 
-    ``observations`` come ordered by visit, then ts and seq, each with its ``decision`` and
-    ``visit.patient``; ``facts(ward_id)`` gives the knowledge facts of a ward.
+    ``observations`` are ``Recorded`` rows or decided ``Observation``s (with their decision
+    and ``visit.patient``), ordered by visit, then ts; ``facts(ward_id)`` gives a ward's facts.
     """
     visit_id, state = None, VisitState()
     knowledge_of: dict[int, Knowledge] = {}
-    for count, observation in enumerate(observations, start=1):
-        if observation.visit_id != visit_id:
-            visit_id, state = observation.visit_id, VisitState()
-        ward_id = observation.visit.patient.ward_id
-        if ward_id not in knowledge_of:
-            knowledge_of[ward_id] = Knowledge(rule_base, facts(ward_id))
-        weights = Weights(**observation.decision.weights)
-        outcome, state = step.decide(Percept.of(observation), state, knowledge_of[ward_id], weights)
+    for count, item in enumerate(observations, start=1):
+        recorded = item if isinstance(item, Recorded) else Recorded.of(item)
+        if recorded.visit != visit_id:
+            visit_id, state = recorded.visit, VisitState()
+        if recorded.ward not in knowledge_of:
+            knowledge_of[recorded.ward] = Knowledge(rule_base, facts(recorded.ward))
+        outcome, state = step.decide(
+            recorded.percept(), state, knowledge_of[recorded.ward], Weights(**recorded.weights)
+        )
         record = outcome.record()
         yield {
-            "observation": observation.pk,
+            "observation": recorded.observation,
             "visit": visit_id,
-            "ts": observation.ts,
+            "ts": recorded.ts,
             "appraisal": record["appraisal"],
             "actions": record["actions"],
             "expression": record["expression"],
@@ -98,15 +205,15 @@ def _match_calls(recorded: list[dict], replayed: list[dict]) -> dict:
 
 
 def _recorded(observation) -> dict:
-    d = observation.decision
+    recorded = observation if isinstance(observation, Recorded) else Recorded.of(observation)
     return {
-        "observation": observation.pk,
-        "visit": observation.visit_id,
-        "ts": observation.ts,
-        "appraisal": d.appraisal,
-        "actions": d.actions,
-        "expression": d.expression,
-        "call_raised": d.call_raised,
+        "observation": recorded.observation,
+        "visit": recorded.visit,
+        "ts": recorded.ts,
+        "appraisal": recorded.appraisal,
+        "actions": recorded.actions,
+        "expression": recorded.expression,
+        "call_raised": recorded.call_raised,
     }
 
 
@@ -165,6 +272,26 @@ def compare(pairs: Iterable[tuple[dict, dict]], start, end) -> dict:
     }
 
 
+def _write(run_id: int, **fields) -> None:
+    """A short write of the run's state, tried again while SQLite's writer is busy."""
+    for attempt in range(5):
+        try:
+            ReplayRun.objects.filter(pk=run_id).update(heartbeat_at=timezone.now(), **fields)
+            return
+        except OperationalError:
+            if attempt == 4:
+                raise
+            time.sleep(0.5 * (attempt + 1))
+
+
+def beyond_retention(start: datetime.datetime, now: datetime.datetime | None = None) -> dict | None:
+    """The part of a period before the retention window, whose frames cannot be replayed."""
+    kept_from = (now or timezone.now()) - datetime.timedelta(hours=settings.RAW_RETENTION_HOURS)
+    if start >= kept_from:
+        return None
+    return {"from": start.isoformat(), "to": kept_from.isoformat()}
+
+
 def run(run_id: int) -> str | None:
     """Carry out one stored replay, keeping its progress; its final status, None if gone."""
     job = ReplayRun.objects.filter(pk=run_id).first()
@@ -172,36 +299,56 @@ def run(run_id: int) -> str | None:
         return None
     if job.status in (ReplayRun.Status.DONE, ReplayRun.Status.FAILED):
         return job.status
+    hold = HistoryHold.objects.create(
+        start=job.start,
+        end=job.end,
+        expires_at=timezone.now() + datetime.timedelta(hours=6),
+        reason=f"replay {run_id}",
+    )
     try:
         rule_base = rule_bases.compile_rule_base(job.fcl)
         observations = observations_for(job.patient, job.ward, job.start, job.end)
         total = observations.count()
-        ReplayRun.objects.filter(pk=run_id).update(
-            status=ReplayRun.Status.RUNNING, total=total, done=0
-        )
-
-        def progress(done: int) -> None:
-            ReplayRun.objects.filter(pk=run_id).update(done=done)
-
+        _write(run_id, status=ReplayRun.Status.RUNNING, total=total, done=0)
         recorded = {}
 
         def source():
-            for observation in observations.iterator(chunk_size=500):
-                recorded[observation.pk] = _recorded(observation)
-                yield observation
+            for row in recorded_rows(observations):
+                recorded[row.observation] = _recorded(row)
+                yield row
+
+        written = [0.0]
+
+        def progress(done: int) -> None:
+            if time.monotonic() - written[0] >= PROGRESS_WRITE_S:
+                written[0] = time.monotonic()
+                _write(run_id, done=done)
 
         replayed = replay(source(), rule_base, facts_for, progress)
         pairs = ((recorded.pop(row["observation"]), row) for row in replayed)
         result = compare(pairs, job.start, job.end)
+        result["beyond_retention"] = beyond_retention(job.start)
     except Exception as error:
-        ReplayRun.objects.filter(pk=run_id).update(
-            status=ReplayRun.Status.FAILED, error=f"{type(error).__name__}: {error}"[:2000]
+        _write(
+            run_id, status=ReplayRun.Status.FAILED, error=f"{type(error).__name__}: {error}"[:2000]
         )
         raise
-    ReplayRun.objects.filter(pk=run_id).update(
-        status=ReplayRun.Status.DONE, done=total, result=result
-    )
+    finally:
+        hold.delete()
+    _write(run_id, status=ReplayRun.Status.DONE, done=total, result=result)
     return ReplayRun.Status.DONE
+
+
+def fail_abandoned(now: datetime.datetime | None = None) -> int:
+    """Mark failed every run whose worker stopped (no progress for ``ABANDONED_AFTER``)."""
+    stale = (now or timezone.now()) - ABANDONED_AFTER
+    quiet = Q(heartbeat_at__lt=stale) | Q(heartbeat_at__isnull=True, created_at__lt=stale)
+    return ReplayRun.objects.filter(
+        quiet, status__in=(ReplayRun.Status.PENDING, ReplayRun.Status.RUNNING)
+    ).update(
+        status=ReplayRun.Status.FAILED,
+        error="The worker running this replay stopped before it finished: start it again.",
+    )
 
 
 @transaction.atomic

@@ -5,6 +5,8 @@ const MODALITIES = ["face", "speech", "gesture"];
 
 const traces = [
   { name: "valence", line: { color: "#0b6e8a", width: 2 } },
+  // Over long periods a point sums up a minute or an hour: its lowest valence keeps the dips.
+  { name: "valence (lowest)", line: { color: "#0b6e8a", width: 1, dash: "dot" } },
   ...MODALITIES.map((m) => ({ name: `${m}: negative`, line: { width: 1, dash: "dot" }, visible: "legendonly" })),
   { name: "C: call the nurses", line: { color: "#b3261e" } },
   { name: "C: smile", line: { color: "#1e6b3a" } },
@@ -17,6 +19,7 @@ function values(point) {
   const marker = (flag, value) => (flag ? value : null);
   return [
     point.valence,
+    point.summed ? point.valence_min : null,
     ...MODALITIES.map((m) => point.negative[m]),
     point.appraisal.call,
     point.appraisal.smile,
@@ -107,14 +110,29 @@ async function showMoment(iso) {
   field("recording").hidden = false;
 }
 
+// The period shown: the server answers any period with a bounded number of points.
+async function load(hours) {
+  const response = await fetch(`${box.dataset.url}?hours=${hours}`, { credentials: "same-origin" });
+  const data = await response.json();
+  await Plotly.react(box, traces.map((trace) => ({ ...trace, x: [], y: [], customdata: [] })), layout);
+  add(data.points);
+  box.dataset.points = String(data.points.length);
+  box.dataset.hours = String(hours);
+  document.getElementById("timeline-empty").hidden = data.points.length > 0;
+}
+
 async function start() {
   await Plotly.newPlot(box, traces, layout, { responsive: true, displaylogo: false });
   if (box.dataset.momentUrl) box.on("plotly_click", (event) => showMoment(event.points[0].customdata));
-  const response = await fetch(`${box.dataset.url}?hours=24`, { credentials: "same-origin" });
-  const data = await response.json();
-  add(data.points);
-  box.dataset.points = String(data.points.length);
-  document.getElementById("timeline-empty").hidden = data.points.length > 0;
+  for (const button of document.querySelectorAll(".timeline-window button")) {
+    button.addEventListener("click", async () => {
+      for (const other of document.querySelectorAll(".timeline-window button")) {
+        other.setAttribute("aria-pressed", String(other === button));
+      }
+      await load(Number(button.dataset.hours));
+    });
+  }
+  await load(24);
   connect();
 }
 
