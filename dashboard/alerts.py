@@ -2,9 +2,11 @@
 
 A call for a patient who already has an open alert updates that alert instead of adding one,
 so a nurse sees one alert per patient however often the robot calls. An alert nobody has
-acknowledged within ``ALERT_ESCALATE_AFTER_S`` escalates, once, to the ward's charge nurse
-or, with none, to every ward: a locked, conditional read in the database decides, so a
-delayed task and the periodic sweep can both try without a double.
+acknowledged by its due time (``escalate_at``: ``ALERT_ESCALATE_AFTER_S`` after it was raised)
+escalates, once, to the ward's charge nurse or, with none, to every ward. The due time lives in
+the database and the periodic sweep fires it; no worker holds a countdown that a broker restart
+or a dead worker could lose. A locked, conditional read decides, so sweeps running side by side
+(two beats, a late one) escalate it once.
 """
 
 import datetime
@@ -19,7 +21,6 @@ from dashboard.models import Alert, WardMembership
 from robot import events
 from robot.cognition.learning import learn_from_feedback
 from robot.models import Decision, Ward
-from robot.task_queue import enqueue_later
 
 # High: the rules themselves call clearly (a distressed face); medium: the call comes from a
 # state that persisted (a silent patient looking down), which the rules alone leave at 0.5.
@@ -97,9 +98,9 @@ def raise_for_decision(decision: Decision) -> Alert:
             reason=reason_for(decision),
             raised_at=now,
             last_call_at=now,
+            escalate_at=now + datetime.timedelta(seconds=settings.ALERT_ESCALATE_AFTER_S),
         )
         _announce(alert, "alert.raised")
-        transaction.on_commit(lambda: _schedule_escalation(alert.pk))
         return alert
     alert.calls += 1
     alert.decision = decision
@@ -112,13 +113,6 @@ def raise_for_decision(decision: Decision) -> Alert:
     return alert
 
 
-def _schedule_escalation(alert_id: int) -> None:
-    # Imported here: the task module imports this one.
-    from dashboard.tasks import escalate_alert
-
-    enqueue_later(escalate_alert, settings.ALERT_ESCALATE_AFTER_S, alert_id)
-
-
 @transaction.atomic
 def acknowledge(alert: Alert, nurse) -> Alert:
     alert = Alert.objects.select_for_update().get(pk=alert.pk)
@@ -126,7 +120,8 @@ def acknowledge(alert: Alert, nurse) -> Alert:
         raise AlertError(f"This alert is already {alert.state}.")
     alert.state = Alert.State.ACKNOWLEDGED
     alert.acknowledged_by, alert.acknowledged_at = nurse, timezone.now()
-    alert.save(update_fields=["state", "acknowledged_by", "acknowledged_at"])
+    alert.escalate_at = None
+    alert.save(update_fields=["state", "acknowledged_by", "acknowledged_at", "escalate_at"])
     _announce(alert, "alert.acknowledged")
     return alert
 
@@ -144,6 +139,7 @@ def resolve(alert: Alert, nurse, outcome: str) -> Alert:
         alert.acknowledged_by, alert.acknowledged_at = nurse, now
     alert.state, alert.outcome = Alert.State.RESOLVED, outcome
     alert.resolved_by, alert.resolved_at = nurse, now
+    alert.escalate_at = None
     alert.save()
     if alert.decision is not None:
         learn_from_feedback(alert.decision, outcome, nurse)
@@ -198,25 +194,20 @@ def escalation_target(ward_id: int) -> tuple[str, list[int], list[int]]:
 
 
 def escalate(alert_id: int, now: datetime.datetime | None = None) -> bool:
-    """Escalate the alert if nobody acknowledged it in time; True only for the one call that did."""
+    """Escalate the alert if its due time has come unanswered; True only for the one call that
+    did (the due time is cleared in the same transaction)."""
     now = now or timezone.now()
-    overdue = now - datetime.timedelta(seconds=settings.ALERT_ESCALATE_AFTER_S)
     with transaction.atomic():
         alert = (
             Alert.objects.select_for_update()
-            .filter(
-                pk=alert_id,
-                state=Alert.State.ACTIVE,
-                escalated_at__isnull=True,
-                raised_at__lte=overdue,
-            )
+            .filter(pk=alert_id, state=Alert.State.ACTIVE, escalate_at__lte=now)
             .first()
         )
         if alert is None:
             return False
         alert.escalated_to, people, ward_ids = escalation_target(alert.ward_id)
-        alert.escalated_at = now
-        alert.save(update_fields=["escalated_at", "escalated_to"])
+        alert.escalated_at, alert.escalate_at = now, None
+        alert.save(update_fields=["escalated_at", "escalate_at", "escalated_to"])
         data = payload(alert)
         transaction.on_commit(lambda: _tell_escalation(data, people, ward_ids))
     return True
@@ -234,14 +225,21 @@ def answerable_by(user):
     return Alert.objects.filter(Q(ward__in=wards_of(user)) | Q(escalated_to=ALL_WARDS))
 
 
+# Most alerts one sweep fires; any left over are the next sweep's (seconds later).
+SWEEP_BATCH = 200
+
+
 def escalate_overdue(now: datetime.datetime | None = None) -> int:
-    """The sweep: escalate every overdue active alert (after a restart, a lost timer...)."""
+    """Escalate every unanswered alert whose due time has come; how many this call escalated."""
     now = now or timezone.now()
-    overdue = now - datetime.timedelta(seconds=settings.ALERT_ESCALATE_AFTER_S)
-    candidates = Alert.objects.filter(
-        state=Alert.State.ACTIVE, escalated_at__isnull=True, raised_at__lte=overdue
-    ).values_list("pk", flat=True)
-    return sum(escalate(alert_id, now) for alert_id in list(candidates))
+    due = Alert.objects.filter(state=Alert.State.ACTIVE, escalate_at__lte=now)
+    candidates = list(due.order_by("escalate_at").values_list("pk", flat=True)[:SWEEP_BATCH])
+    return sum(escalate(alert_id, now) for alert_id in candidates)
+
+
+def sweep(now: datetime.datetime | None = None) -> dict[str, int]:
+    """What is due: the periodic task's body (celery beat, or the server itself in process)."""
+    return {"escalated": escalate_overdue(now)}
 
 
 def open_alerts(ward_id: int):

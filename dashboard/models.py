@@ -91,6 +91,12 @@ class Alert(models.Model):
         related_name="+",
     )
     outcome = models.CharField(max_length=12, choices=Outcome.choices, blank=True)
+    escalate_at = models.DateTimeField(
+        null=True,
+        blank=True,
+        help_text="When the alert escalates if nobody has acknowledged it by then; the sweep "
+        "fires it.",
+    )
     escalated_at = models.DateTimeField(null=True, blank=True)
     escalated_to = models.CharField(
         max_length=150, blank=True, help_text="Who heard of it when nobody answered in time."
@@ -105,7 +111,14 @@ class Alert(models.Model):
                 name="one_open_alert_per_patient",
             )
         ]
-        indexes = [models.Index(fields=["ward", "state"])]
+        indexes = [
+            models.Index(fields=["ward", "state"]),
+            models.Index(
+                fields=["escalate_at"],
+                condition=models.Q(escalate_at__isnull=False),
+                name="alert_escalation_due",
+            ),
+        ]
         permissions = [("answer_alert", "Can acknowledge and resolve alerts, report missed calls")]
 
     def __str__(self) -> str:

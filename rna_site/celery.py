@@ -9,6 +9,7 @@ started with ``-Q perception`` takes the observations alone.
 import os
 
 from celery import Celery
+from django.conf import settings
 from kombu import Queue
 
 os.environ.setdefault("DJANGO_SETTINGS_MODULE", "rna_site.settings")
@@ -26,7 +27,9 @@ def create_app(name: str = "rna") -> Celery:
     app.conf.task_routes = TASK_ROUTES
     app.conf.beat_schedule = {
         "purge-expired-recordings": {"task": "robot.purge_recordings", "schedule": 24 * 3600},
-        "escalate-overdue-alerts": {"task": "dashboard.escalate_overdue_alerts", "schedule": 10},
+        # Escalations and re-alerts are due times in the database, fired by this sweep: no
+        # worker holds a countdown that a broker restart or a dead worker could lose.
+        "sweep-alerts": {"task": "dashboard.sweep_alerts", "schedule": settings.ALERT_SWEEP_S},
         "requeue-stranded-observations": {
             "task": "robot.requeue_stranded_observations",
             "schedule": 30,

@@ -232,6 +232,12 @@ ROBOT_SESSION_RESUME_S = env_int("RNA_SESSION_RESUME_S", 300, minimum=0)
 # An alert nobody acknowledges within this many seconds escalates to the ward's charge nurse
 # (every ward when it has none).
 ALERT_ESCALATE_AFTER_S = env_int("RNA_ALERT_ESCALATE_AFTER_S", 120, minimum=10)
+# An acknowledged alert whose patient is still calling this many seconds after the
+# acknowledgement (or calls again any time later) is announced again as unanswered.
+ALERT_REALERT_AFTER_S = env_int("RNA_ALERT_REALERT_AFTER_S", 120, minimum=10)
+# How often the sweep (celery beat, or the server itself in process) fires the escalations and
+# re-alerts that are due: each happens at most this many seconds after its time.
+ALERT_SWEEP_S = env_int("RNA_ALERT_SWEEP_S", 5, minimum=1)
 # Frames kept in a visit's recording (consenting patients only) are deleted after this many days.
 RECORDING_RETENTION_DAYS = env_int("RNA_RECORDING_RETENTION_DAYS", 30, minimum=1)
 # FHIR exports: the code system of RNA's own codes, and the hospital's patient identifiers.

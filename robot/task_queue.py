@@ -111,19 +111,6 @@ def enqueue(task, *args) -> None:
     transaction.on_commit(lambda: _send(task, args))
 
 
-def enqueue_later(task, seconds: float, *args) -> None:
-    """Run ``task(*args)`` in ``seconds``: a countdown on the broker, a timer in process."""
-    if not settings.TASKS_IN_PROCESS:
-        task.apply_async(args=args, countdown=seconds)
-        return
-    loop = _server_loop
-    if loop is None or loop.is_closed() or not loop.is_running():
-        # No server to keep the timer; the periodic sweep catches what is due.
-        logger.info("no server loop: %s%r left to the periodic sweep", task.name, args)
-        return
-    loop.call_soon_threadsafe(lambda: loop.call_later(seconds, _start_on_loop, loop, task, args))
-
-
 def _send(task, args: tuple) -> None:
     if not settings.TASKS_IN_PROCESS:
         task.apply_async(args=args)

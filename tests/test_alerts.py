@@ -114,11 +114,20 @@ def test_an_acknowledged_alert_never_escalates(visit, nurse):
     assert alert.escalated_at is None
 
 
-def test_the_sweep_escalates_alerts_whose_timer_was_lost(visit):
+def test_the_escalation_fires_from_its_due_time_exactly_once_however_often_the_sweep_runs(
+    visit, settings
+):
+    settings.ALERT_ESCALATE_AFTER_S = 120
     distress(visit)
-    later = timezone.now() + datetime.timedelta(hours=1)
-    assert alerts.escalate_overdue(now=later) == 1
-    assert Alert.objects.get().escalated_at == later
+    alert = Alert.objects.get()
+    assert alert.escalate_at == alert.raised_at + datetime.timedelta(seconds=120)
+    just_before = alert.escalate_at - datetime.timedelta(seconds=1)
+    assert alerts.sweep(now=just_before) == {"escalated": 0}
+    assert alerts.sweep(now=alert.escalate_at) == {"escalated": 1}
+    assert alerts.sweep(now=alert.escalate_at) == {"escalated": 0}
+    alert.refresh_from_db()
+    assert (alert.escalated_at, alert.escalate_at) == (alert.escalated_at, None)
+    assert alert.escalated_at == alert.raised_at + datetime.timedelta(seconds=120)
 
 
 @pytest.mark.django_db(transaction=True)
@@ -143,24 +152,29 @@ async def test_the_alert_reaches_every_nurse_on_the_ward_and_no_other_ward(visit
 
 
 @pytest.mark.django_db(transaction=True)
-async def test_in_process_the_escalation_timer_fires_and_the_ward_hears_it(settings, visit, nurse):
+async def test_in_process_the_servers_own_sweep_escalates_and_the_ward_hears_it_once(
+    settings, visit, nurse, monkeypatch
+):
     import asyncio
 
+    from celery import current_app
     from channels.db import database_sync_to_async
 
     from robot import task_queue
 
     settings.TASKS_IN_PROCESS = True
     settings.ALERT_ESCALATE_AFTER_S = 0.3
+    sweep = {**current_app.conf.beat_schedule["sweep-alerts"], "schedule": 0.2}
+    monkeypatch.setitem(current_app.conf.beat_schedule, "sweep-alerts", sweep)
     here = await browser_socket(f"/ws/wards/{visit.patient.ward_id}/", nurse)
     assert (await here.connect())[0]
-    task_queue.bind_server_loop(asyncio.get_running_loop())
     await database_sync_to_async(distress)(visit)
+    task_queue.bind_server_loop(asyncio.get_running_loop())
     kinds = []
     while not await here.receive_nothing(timeout=1.0):
         kinds.append((await here.receive_json_from())["kind"])
     assert kinds.count("alert.escalated") == 1
     alert = await database_sync_to_async(Alert.objects.get)()
-    assert alert.escalated_at is not None
+    assert alert.escalated_at is not None and alert.escalate_at is None
     await here.disconnect()
     task_queue.bind_server_loop(None)

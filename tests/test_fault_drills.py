@@ -27,14 +27,29 @@ from django.utils import timezone
 from dashboard.models import Alert
 from rna_site.celery import app as rna_app
 from rna_site.celery import create_app
+from rna_site.settings import redis_channel_layers
 from robot.events import ward_group
 from robot.link import commands
-from robot.models import AppraisalState, Decision, Observation, Robot, RobotCommand, RobotSession
+from robot.models import (
+    AppraisalState,
+    Decision,
+    Observation,
+    Patient,
+    Robot,
+    RobotCommand,
+    RobotSession,
+    Visit,
+)
 from robot.tooling import bench_pipeline
 from robot.tooling.scenarios import SCENARIOS
 from robot.tooling.simulator import SimulatedRobot
 from tests.cognition import observe, stream
-from tests.workers import WORKER_DATABASE_CLIENT, database_url_for_workers, worker_process
+from tests.workers import (
+    WORKER_DATABASE_CLIENT,
+    beat_process,
+    database_url_for_workers,
+    worker_process,
+)
 
 pytestmark = [pytest.mark.services, pytest.mark.django_db(transaction=True)]
 
@@ -214,7 +229,15 @@ async def _messages(layer, channel: str, quiet_s: float = 2.0) -> list[dict]:
     return received
 
 
-def test_an_escalation_held_by_a_killed_worker_fires_once_after_a_restart(
+ESCALATION_ENV = {"RNA_ALERT_ESCALATE_AFTER_S": "10", "RNA_ALERT_SWEEP_S": "1"}
+SWEEP_S = 1.0
+
+
+def _escalated(alert) -> bool:
+    return Alert.objects.filter(pk=alert.pk, escalated_at__isnull=False).exists()
+
+
+def test_an_escalation_due_while_no_worker_runs_fires_once_when_a_worker_is_back(
     broker, redis_channel_layer, settings, visit, tmp_path
 ):
     app, client, url = broker
@@ -223,31 +246,22 @@ def test_an_escalation_held_by_a_killed_worker_fires_once_after_a_restart(
     channel = async_to_sync(layer.new_channel)()
     async_to_sync(layer.group_add)(ward_group(visit.patient.ward_id), channel)
     log = tmp_path / "workers.log"
-    env = {"RNA_ALERT_ESCALATE_AFTER_S": "10"}
 
-    with worker_process(url, ["default"], log, "doomed", **env) as doomed:
-        worker_ready(app, "doomed")
-        # The call opens the alert and, once committed, schedules its escalation in 10 s.
-        stream(visit, 0, 6, face="distressed")
-        alert = Alert.objects.get()
-        until(
-            lambda: client.llen("default") == 0 and client.hlen("unacked") >= 1,
-            "the worker holding the escalation",
-        )
-        kill(doomed)
-    assert Alert.objects.get().escalated_at is None
-
-    with worker_process(url, ["default"], log, "successor", **env):
-        until(
-            lambda: Alert.objects.filter(pk=alert.pk, escalated_at__isnull=False).exists(),
-            "the escalation, by the next worker",
-        )
-        until(lambda: broker_idle(client, "default"), "every task done")
-        # The periodic sweep, as beat runs it, finds nothing more to escalate.
-        sweep = app.send_task("dashboard.escalate_overdue_alerts")
-        assert sweep.get(timeout=DEADLINE_S) == 0
+    with beat_process(url, tmp_path / "beat.log", tmp_path / "beat-schedule", **ESCALATION_ENV):
+        with worker_process(url, ["default"], log, "doomed", **ESCALATION_ENV) as doomed:
+            worker_ready(app, "doomed")
+            stream(visit, 0, 6, face="distressed")
+            alert = Alert.objects.get()
+            kill(doomed)
+        # Its due time waits in the database while no worker runs; beat's sweeps queue up.
+        until(lambda: timezone.now() > alert.escalate_at + datetime.timedelta(seconds=3), "due")
+        assert not _escalated(alert)
+        with worker_process(url, ["default"], log, "successor", **ESCALATION_ENV):
+            until(lambda: _escalated(alert), "the escalation, by the next worker")
+            sweep = app.send_task("dashboard.sweep_alerts")
+            assert sweep.get(timeout=DEADLINE_S) == {"escalated": 0}
     alert.refresh_from_db()
-    assert alert.raised_at + datetime.timedelta(seconds=10) <= alert.escalated_at <= timezone.now()
+    assert alert.escalate_at is None and alert.escalated_at > alert.raised_at
     kinds = [m["payload"]["kind"] for m in async_to_sync(_messages)(layer, channel)]
     assert kinds.count("alert.escalated") == 1
     async_to_sync(layer.group_discard)(ward_group(visit.patient.ward_id), channel)
@@ -293,6 +307,74 @@ def _answers(client) -> bool:
         return client.ping()
     except redis.RedisError:
         return False
+
+
+def _second_patient_visit(visit):
+    patient = Patient.objects.create(
+        hospital_id="MRN-1002",
+        full_name="Tom Reid",
+        date_of_birth="1938-07-02",
+        ward=visit.patient.ward,
+        room="14",
+    )
+    return Visit.objects.create(robot=visit.robot, patient=patient)
+
+
+def test_a_redis_restart_while_escalations_wait_loses_none_and_every_worker_keeps_running(
+    private_redis, settings, visit, tmp_path
+):
+    settings.TASKS_IN_PROCESS = False
+    settings.ALERT_ESCALATE_AFTER_S = 10
+    settings.CHANNEL_LAYERS = redis_channel_layers(private_redis.url)
+    url = private_redis.url
+    app = create_app("rna-restart-drill")
+    app.conf.update(broker_url=url, result_backend=url, task_always_eager=False)
+    app.set_current()
+    log = tmp_path / "worker.log"
+    try:
+        with (
+            worker_process(url, ["default"], log, "steady", **ESCALATION_ENV) as worker,
+            beat_process(
+                url, tmp_path / "beat.log", tmp_path / "beat-schedule", **ESCALATION_ENV
+            ) as beat,
+        ):
+            worker_ready(app, "steady")
+            stream(visit, 0, 6, face="distressed")
+            during = Alert.objects.get(patient=visit.patient)
+            time.sleep(4)
+            later = _second_patient_visit(visit)
+            stream(later, 0, 6, face="distressed")
+            after = Alert.objects.get(patient=later.patient)
+            second = datetime.timedelta(seconds=1)
+            # The broker goes down before the first alert is due and is back after it was due;
+            # the second is still waiting when it comes back.
+            until(lambda: timezone.now() >= during.escalate_at - 2 * second, "nearly due")
+            private_redis.stop()
+            until(lambda: timezone.now() >= during.escalate_at + 2 * second, "due in the outage")
+            private_redis.start()
+            back, due = timezone.now(), after.escalate_at
+            assert due > back
+            layer = get_channel_layer()
+            channel = async_to_sync(layer.new_channel)()
+            async_to_sync(layer.group_add)(ward_group(visit.patient.ward_id), channel)
+            until(lambda: _escalated(during) and _escalated(after), "both escalations")
+            worker_ready(app, "steady")
+            assert worker.poll() is None and beat.poll() is None
+            kinds = [
+                (m["payload"]["kind"], m["payload"]["data"]["alert"])
+                for m in async_to_sync(_messages)(layer, channel)
+            ]
+    finally:
+        app.close()
+        rna_app.set_current()
+    during.refresh_from_db()
+    after.refresh_from_db()
+    # Within the sweep interval of its due time (and of the broker's return, for the first),
+    # with a few seconds for the worker to reconnect.
+    assert back < during.escalated_at <= back + datetime.timedelta(seconds=SWEEP_S + 5)
+    assert due <= after.escalated_at <= due + datetime.timedelta(seconds=SWEEP_S + 2)
+    assert kinds.count(("alert.escalated", after.pk)) == 1
+    assert "Unrecoverable error" not in log.read_text(errors="replace")
 
 
 def test_after_a_redis_restart_robots_and_dashboards_reconnect_and_nothing_recorded_is_lost(

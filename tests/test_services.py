@@ -44,7 +44,7 @@ def test_observations_go_to_the_perception_queue_and_the_rest_to_default():
     app = create_app("rna-routes")
     route = app.amqp.router.route
     assert route({}, "robot.perception.process_observation")["queue"].name == "perception"
-    assert route({}, "dashboard.escalate_alert")["queue"].name == "default"
+    assert route({}, "dashboard.sweep_alerts")["queue"].name == "default"
     assert route({}, "robot.ping")["queue"].name == "default"
 
 

@@ -50,18 +50,8 @@ def database_url_for_workers() -> str:
     )
 
 
-@contextmanager
-def worker_process(
-    redis_url: str, queues: list[str], log_path, name: str, redelivery_s: float = 2.0, **env
-):
-    """A real Celery worker in a process of its own (solo pool) on the tests' database.
-
-    Yields the process; leaving the block ends it if it still runs.
-    """
+def _environment(redis_url: str, env: dict) -> dict:
     import os
-    import signal
-    import subprocess
-    import sys
 
     from django.conf import settings
 
@@ -74,10 +64,21 @@ def worker_process(
         **env,
     }
     environment.pop("RNA_TASKS_IN_PROCESS", None)
-    args = ["-Q", ",".join(queues), "-P", "solo", "-n", f"{name}@%h", "-l", "INFO"]
+    return environment
+
+
+@contextmanager
+def _process(command: list[str], environment: dict, log_path):
+    """A process in a session of its own, its output in ``log_path``; ended on leaving."""
+    import os
+    import signal
+    import subprocess
+
+    from django.conf import settings
+
     with open(log_path, "ab") as log:
         process = subprocess.Popen(
-            [sys.executable, "-c", _WORKER_MAIN, str(redelivery_s), *args],
+            command,
             cwd=settings.BASE_DIR,
             env=environment,
             stdout=log,
@@ -94,3 +95,30 @@ def worker_process(
             except subprocess.TimeoutExpired:
                 os.killpg(process.pid, signal.SIGKILL)
                 process.wait()
+
+
+@contextmanager
+def worker_process(
+    redis_url: str, queues: list[str], log_path, name: str, redelivery_s: float = 2.0, **env
+):
+    """A real Celery worker in a process of its own (solo pool) on the tests' database.
+
+    Yields the process; leaving the block ends it if it still runs.
+    """
+    import sys
+
+    args = ["-Q", ",".join(queues), "-P", "solo", "-n", f"{name}@%h", "-l", "INFO"]
+    command = [sys.executable, "-c", _WORKER_MAIN, str(redelivery_s), *args]
+    with _process(command, _environment(redis_url, env), log_path) as process:
+        yield process
+
+
+@contextmanager
+def beat_process(redis_url: str, log_path, schedule_path, **env):
+    """celery beat in a process of its own, sending RNA's periodic tasks (the alert sweep)."""
+    import sys
+
+    command = [sys.executable, "-m", "celery", "-A", "rna_site", "beat", "-l", "INFO"]
+    command += ["-s", str(schedule_path)]
+    with _process(command, _environment(redis_url, env), log_path) as process:
+        yield process
