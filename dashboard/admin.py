@@ -1,7 +1,7 @@
 from django.contrib import admin
 from django.db import transaction
 
-from dashboard.models import Alert, AuditEntry, Survey, WardMembership
+from dashboard.models import Alert, AlertEvent, AuditEntry, Survey, WardMembership
 from dashboard.workbench import audit, versions
 from robot.admin import RuleBaseVersionAdmin
 from robot.models import RuleBaseVersion
@@ -15,11 +15,25 @@ class WardMembershipAdmin(admin.ModelAdmin):
     autocomplete_fields = ["user", "ward"]
 
 
+class AlertEventInline(admin.TabularInline):
+    """The alert's history, read-only: who did what, when."""
+
+    model = AlertEvent
+    fields = ["at", "kind", "by", "note"]
+    readonly_fields = fields
+    extra = 0
+    can_delete = False
+
+    def has_add_permission(self, request, obj=None):
+        return False
+
+
 @admin.register(Alert)
 class AlertAdmin(admin.ModelAdmin):
     list_display = ["patient", "ward", "priority", "state", "raised_at", "outcome"]
     list_filter = ["ward", "state", "priority", "outcome"]
     readonly_fields = [field.name for field in Alert._meta.fields]
+    inlines = [AlertEventInline]
 
     def has_add_permission(self, request):
         return False

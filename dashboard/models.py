@@ -101,6 +101,27 @@ class Alert(models.Model):
     escalated_to = models.CharField(
         max_length=150, blank=True, help_text="Who heard of it when nobody answered in time."
     )
+    escalated_to_person = models.ForeignKey(
+        settings.AUTH_USER_MODEL,
+        on_delete=models.SET_NULL,
+        null=True,
+        blank=True,
+        related_name="+",
+        help_text="The charge nurse it escalated to: she sees it on whichever ward page she has "
+        "open.",
+    )
+    realert_at = models.DateTimeField(
+        null=True,
+        blank=True,
+        help_text="When an acknowledged alert is announced again if the patient is still calling.",
+    )
+    realerted_at = models.DateTimeField(null=True, blank=True)
+    realerts = models.PositiveIntegerField(
+        default=0, help_text="Times it was announced again after an acknowledgement."
+    )
+    calls_since_acknowledged = models.PositiveIntegerField(
+        default=0, help_text="Calls folded in since the last acknowledgement: still calling."
+    )
 
     class Meta:
         ordering = ["-raised_at"]
@@ -118,11 +139,48 @@ class Alert(models.Model):
                 condition=models.Q(escalate_at__isnull=False),
                 name="alert_escalation_due",
             ),
+            models.Index(
+                fields=["realert_at"],
+                condition=models.Q(realert_at__isnull=False),
+                name="alert_realert_due",
+            ),
         ]
         permissions = [("answer_alert", "Can acknowledge and resolve alerts, report missed calls")]
 
     def __str__(self) -> str:
         return f"{self.get_priority_display()} alert for {self.patient.full_name} ({self.state})"
+
+
+class AlertEvent(models.Model):
+    """One thing that happened to an alert, who did it and when: its history, as nurses see it."""
+
+    class Kind(models.TextChoices):
+        RAISED = "raised", "raised"
+        CALLED = "called", "called again"
+        ACKNOWLEDGED = "acknowledged", "acknowledged"
+        REALERTED = "realerted", "re-alerted"
+        ESCALATED = "escalated", "escalated"
+        RESOLVED = "resolved", "resolved"
+        REPORTED = "reported", "reported as a missed call"
+
+    alert = models.ForeignKey(Alert, on_delete=models.CASCADE, related_name="events")
+    kind = models.CharField(max_length=12, choices=Kind.choices)
+    at = models.DateTimeField(default=timezone.now)
+    by = models.ForeignKey(
+        settings.AUTH_USER_MODEL,
+        on_delete=models.PROTECT,
+        null=True,
+        blank=True,
+        related_name="+",
+    )
+    note = models.CharField(max_length=200, blank=True)
+
+    class Meta:
+        ordering = ["at", "pk"]
+        indexes = [models.Index(fields=["alert", "kind", "-at"])]
+
+    def __str__(self) -> str:
+        return f"{self.alert_id} {self.kind} at {self.at:%H:%M:%S}"
 
 
 class Survey(models.Model):

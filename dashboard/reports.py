@@ -105,6 +105,7 @@ def alerts_in(patient, period: Period):
     return (
         Alert.objects.filter(patient=patient, raised_at__gte=period.start, raised_at__lt=period.end)
         .select_related("acknowledged_by", "resolved_by")
+        .prefetch_related("events__by")
         .order_by("raised_at")
     )
 

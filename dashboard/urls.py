@@ -8,6 +8,7 @@ urlpatterns = [
     path("", RedirectView.as_view(pattern_name="dashboard-wards"), name="dashboard-home"),
     path("wards/", views.ward_list, name="dashboard-wards"),
     path("wards/<int:pk>/", views.ward_detail, name="dashboard-ward"),
+    path("wards/<int:pk>/alarms/", views.ward_alarms, name="dashboard-ward-alarms"),
     path("patients/", views.patient_list, name="dashboard-patients"),
     path("patients/new/", views.patient_create, name="dashboard-patient-new"),
     path("patients/<int:pk>/", views.patient_detail, name="dashboard-patient"),

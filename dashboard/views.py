@@ -10,6 +10,7 @@ from django.shortcuts import get_object_or_404, redirect, render
 from django.urls import reverse
 from django.utils import timezone
 from django.utils.dateparse import parse_datetime
+from django.utils.http import url_has_allowed_host_and_scheme
 from django.views.decorators.cache import never_cache
 from django.views.decorators.http import require_POST
 
@@ -55,9 +56,29 @@ def ward_detail(request, pk):
             "ward": ward,
             "patients": patients,
             "robots": _robots(request.user).filter(ward=ward),
-            "alerts": alerts.open_alerts(ward.pk),
+            "alerts": alerts.open_alerts(ward.pk, request.user).prefetch_related("events__by"),
         },
     )
+
+
+def _safe_next(request, url: str | None) -> str | None:
+    """``url`` if it is a page of this site, else None (never a redirect elsewhere)."""
+    if url and url_has_allowed_host_and_scheme(
+        url, allowed_hosts={request.get_host()}, require_https=request.is_secure()
+    ):
+        return url
+    return None
+
+
+@never_cache
+@requires("robot.view_ward")
+def ward_alarms(request, pk):
+    """The ward's alarm banner alone: the alarm component refreshes itself from it."""
+    ward = get_object_or_404(wards_of(request.user), pk=pk)
+    next_url = _safe_next(request, request.GET.get("next")) or ward.get_absolute_url()
+    buttons = request.GET.get("buttons") != "0"
+    context = alerts.alarm_context(ward, request, buttons, next_url)
+    return render(request, "dashboard/_alarm_list.html", context)
 
 
 def _answer_alert(request, pk, answer, done: str):
@@ -68,7 +89,8 @@ def _answer_alert(request, pk, answer, done: str):
         messages.error(request, str(error))
     else:
         messages.success(request, f"{done} the alert for {alert.patient.full_name}.")
-    return redirect(request.POST.get("next") or reverse("dashboard-ward", args=[alert.ward_id]))
+    back = _safe_next(request, request.POST.get("next"))
+    return redirect(back or reverse("dashboard-ward", args=[alert.ward_id]))
 
 
 @require_POST

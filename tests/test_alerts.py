@@ -37,6 +37,99 @@ def test_a_new_call_while_the_alert_is_open_updates_it_instead_of_adding_one(vis
     assert alert.calls == 2
 
 
+def calm_until_the_call_stops(visit, start: float):
+    decisions = stream(visit, start, start + 20, face="calm")
+    assert "call_nurses" not in decisions[-1].actions
+    return start + 20
+
+
+def test_a_call_while_acknowledged_folds_in_visibly_before_its_re_alert_time(
+    visit, nurse, settings
+):
+    settings.ALERT_REALERT_AFTER_S = 120
+    distress(visit)
+    alert = alerts.acknowledge(Alert.objects.get(), nurse)
+    distress(visit, start=calm_until_the_call_stops(visit, 6))
+    alert.refresh_from_db()
+    assert (alert.state, alert.calls, alert.calls_since_acknowledged) == ("acknowledged", 2, 1)
+    assert alerts.status(alert) == "acknowledged · still calling (1 call since) · 2 calls"
+    assert alerts.sweep()["realerted"] == 0
+
+
+def test_an_acknowledged_patient_still_calling_past_the_re_alert_time_is_announced_again(
+    visit, nurse, settings
+):
+    settings.ALERT_REALERT_AFTER_S = 1
+    settings.ALERT_ESCALATE_AFTER_S = 120
+    distress(visit)
+    alert = alerts.acknowledge(Alert.objects.get(), nurse)
+    still = distress(visit, start=6)
+    assert "call_nurses" in still[-1].actions and not any(d.call_raised for d in still)
+    assert alerts.sweep(now=alert.realert_at - datetime.timedelta(seconds=0.5))["realerted"] == 0
+    assert alerts.sweep(now=alert.realert_at)["realerted"] == 1
+    assert alerts.sweep(now=alert.realert_at)["realerted"] == 0
+    realerted = Alert.objects.get()
+    assert (realerted.state, realerted.realerts, realerted.realert_at) == ("active", 1, None)
+    assert alerts.status(realerted).startswith("active · re-alerted: still calling")
+    # Unanswered again, it escalates again.
+    assert realerted.escalate_at == alert.realert_at + datetime.timedelta(seconds=120)
+    assert alerts.sweep(now=realerted.escalate_at)["escalated"] == 1
+    nurse_again = alerts.acknowledge(realerted, nurse)
+    assert nurse_again.state == "acknowledged"
+    # (In time order; the sweeps' times are simulated, so compare the lines as a set.)
+    assert sorted(line.split(" ", 1)[1] for line in alerts.history(nurse_again)) == sorted(
+        [
+            "raised",
+            "acknowledged by nina",
+            "re-alerted: still calling 1 s after it was acknowledged",
+            "escalated: to all wards",
+            "acknowledged by nina",
+        ]
+    )
+
+
+def test_an_acknowledged_patient_who_settled_is_not_re_alerted_but_a_relapse_is_at_once(
+    visit, nurse, settings
+):
+    settings.ALERT_REALERT_AFTER_S = 1
+    distress(visit)
+    alert = alerts.acknowledge(Alert.objects.get(), nurse)
+    relapse_at = calm_until_the_call_stops(visit, 6)
+    assert alerts.sweep(now=alert.realert_at)["realerted"] == 0
+    alert.refresh_from_db()
+    assert (alert.state, alert.realert_at) == ("acknowledged", None)
+    distress(visit, start=relapse_at)
+    alert.refresh_from_db()
+    assert (alert.state, alert.realerts, alert.calls) == ("active", 1, 2)
+    assert alerts.history(alert)[-1].endswith("re-alerted: called again after it was acknowledged")
+
+
+@pytest.mark.django_db(transaction=True)
+async def test_a_re_alert_is_announced_on_the_ward_socket(visit, nurse, settings):
+    from channels.db import database_sync_to_async
+
+    settings.ALERT_REALERT_AFTER_S = 1
+    here = await browser_socket(f"/ws/wards/{visit.patient.ward_id}/", nurse)
+    assert (await here.connect())[0]
+
+    @database_sync_to_async
+    def acknowledged_and_still_calling():
+        distress(visit)
+        alert = alerts.acknowledge(Alert.objects.get(), nurse)
+        distress(visit, start=6)
+        return alert
+
+    alert = await acknowledged_and_still_calling()
+    while not await here.receive_nothing(timeout=0.3):
+        await here.receive_json_from()
+    assert (await database_sync_to_async(alerts.sweep)(now=alert.realert_at))["realerted"] == 1
+    message = await here.receive_json_from(timeout=2)
+    assert message["kind"] == "alert.realerted"
+    assert message["data"]["state"] == "active" and message["data"]["realerts"] == 1
+    assert message["data"]["status"].startswith("active · re-alerted: still calling")
+    await here.disconnect()
+
+
 def test_after_resolution_a_new_call_opens_a_new_alert(visit, nurse):
     distress(visit)
     alerts.resolve(Alert.objects.get(), nurse, "needed")
@@ -122,9 +215,9 @@ def test_the_escalation_fires_from_its_due_time_exactly_once_however_often_the_s
     alert = Alert.objects.get()
     assert alert.escalate_at == alert.raised_at + datetime.timedelta(seconds=120)
     just_before = alert.escalate_at - datetime.timedelta(seconds=1)
-    assert alerts.sweep(now=just_before) == {"escalated": 0}
-    assert alerts.sweep(now=alert.escalate_at) == {"escalated": 1}
-    assert alerts.sweep(now=alert.escalate_at) == {"escalated": 0}
+    assert alerts.sweep(now=just_before)["escalated"] == 0
+    assert alerts.sweep(now=alert.escalate_at)["escalated"] == 1
+    assert alerts.sweep(now=alert.escalate_at)["escalated"] == 0
     alert.refresh_from_db()
     assert (alert.escalated_at, alert.escalate_at) == (alert.escalated_at, None)
     assert alert.escalated_at == alert.raised_at + datetime.timedelta(seconds=120)

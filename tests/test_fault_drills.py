@@ -259,7 +259,7 @@ def test_an_escalation_due_while_no_worker_runs_fires_once_when_a_worker_is_back
         with worker_process(url, ["default"], log, "successor", **ESCALATION_ENV):
             until(lambda: _escalated(alert), "the escalation, by the next worker")
             sweep = app.send_task("dashboard.sweep_alerts")
-            assert sweep.get(timeout=DEADLINE_S) == {"escalated": 0}
+            assert sweep.get(timeout=DEADLINE_S)["escalated"] == 0
     alert.refresh_from_db()
     assert alert.escalate_at is None and alert.escalated_at > alert.raised_at
     kinds = [m["payload"]["kind"] for m in async_to_sync(_messages)(layer, channel)]

@@ -1,31 +1,10 @@
 // The live ward: alerts, patients' emotion states and robots, pushed over the ward socket.
+// The alarm itself (banner, sound, title, notifications) is the alarm component's (alarms.js).
 const config = JSON.parse(document.getElementById("ward-config").textContent);
 const alertsList = document.getElementById("alerts");
-const banner = document.getElementById("banner");
 const live = document.getElementById("live");
 const template = document.getElementById("alert-template");
 let retry = 500;
-
-function chime() {
-  // A short two-tone chime; browsers allow it once the nurse has interacted with the page.
-  try {
-    const audio = new AudioContext();
-    [880, 660].forEach((frequency, index) => {
-      const tone = audio.createOscillator();
-      const gain = audio.createGain();
-      tone.frequency.value = frequency;
-      gain.gain.value = 0.2;
-      tone.connect(gain).connect(audio.destination);
-      tone.start(audio.currentTime + index * 0.25);
-      tone.stop(audio.currentTime + index * 0.25 + 0.2);
-    });
-  } catch (error) { /* no sound device: the banner still shows */ }
-}
-
-function showBanner(text) {
-  banner.textContent = text;
-  banner.hidden = false;
-}
 
 function alertRow(data) {
   let row = alertsList.querySelector(`[data-alert="${data.alert}"]`);
@@ -43,38 +22,24 @@ function alertRow(data) {
   // An alert escalated here from another ward says which ward it is on.
   row.querySelector('[data-field="room"]').textContent =
     data.ward === config.ward ? data.room : `${data.room}, ${data.ward_name}`;
-  row.querySelector('[data-field="state"]').textContent =
-    data.state + (data.escalated ? ` · escalated to ${data.escalated_to}` : "") +
-    (data.calls > 1 ? ` · ${data.calls} calls` : "");
+  row.querySelector('[data-field="state"]').textContent = data.status;
   row.querySelector('[data-field="reason"]').textContent = data.reason;
+  row.querySelector('[data-field="history"]').textContent = data.history.join(" · ");
   const acknowledge = row.querySelector('form[data-action="acknowledge"]');
   if (acknowledge) acknowledge.hidden = data.state !== "active";
-  row.querySelector(".what").textContent = `${data.priority[0].toUpperCase()}${data.priority.slice(1)} priority`;
+  row.querySelector(".what").textContent = `${data.sign} ${data.priority_label}`;
   return row;
 }
 
 const handlers = {
-  "alert.raised"(data) {
-    alertRow(data);
-    showBanner(`Call from ${data.patient_name}, room ${data.room}: ${data.reason}`);
-    chime();
-  },
+  "alert.raised": alertRow,
   "alert.updated": alertRow,
-  "alert.acknowledged"(data) {
-    alertRow(data);
-    banner.hidden = true;
-  },
+  "alert.acknowledged": alertRow,
+  "alert.realerted": alertRow,
   "alert.resolved"(data) {
     alertsList.querySelector(`[data-alert="${data.alert}"]`)?.remove();
   },
-  "alert.escalated"(data) {
-    alertRow(data);
-    showBanner(
-      `Escalated to ${data.escalated_to}: nobody has answered ${data.patient_name}, ` +
-      `room ${data.room}, ${data.ward_name}.`,
-    );
-    chime();
-  },
+  "alert.escalated": alertRow,
   decision(data) {
     const card = document.getElementById(`patient-${data.patient}`);
     if (!card) return;
