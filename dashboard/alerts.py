@@ -18,6 +18,7 @@ from django.utils import timezone
 
 from dashboard.access import wards_of
 from dashboard.models import Alert, AlertEvent, WardMembership
+from dashboard.reasons import reason_for
 from robot import events
 from robot.cognition.learning import learn_from_feedback
 from robot.models import Decision, Ward
@@ -29,25 +30,6 @@ HIGH_PRIORITY_RULES_AT = 0.7
 
 class AlertError(ValueError):
     """An answer that does not fit the alert's state; the message says why."""
-
-
-def reason_for(decision: Decision) -> str:
-    """Why the robot called, in words, from the rules that fired for calling."""
-    calling = sorted(
-        (
-            r
-            for r in decision.rule_strengths
-            if r["strength"] > 0 and "nurse_call IS yes" in r["text"]
-        ),
-        key=lambda r: -r["strength"],
-    )
-    because = "; ".join(
-        f"{r['text'].split(' THEN ')[0].removeprefix('IF ')} ({r['strength']:.2f})"
-        for r in calling[:2]
-    )
-    valence = decision.perception.get("valence")
-    felt = "emotion not read" if valence is None else f"emotion {valence:+.2f}"
-    return f"The robot called the nurses: {because or 'its appraisal over time'} ({felt})."
 
 
 # IEC 60601-1-8's signs for alarm priorities: shown with the words, never colour alone.

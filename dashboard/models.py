@@ -269,6 +269,7 @@ class AuditEntry(models.Model):
         TERM_RENAMED = "term.renamed", "renamed a term"
         TERM_DELETED = "term.deleted", "deleted a term"
         VARIABLE_ADDED = "variable.added", "added a variable"
+        LABELS_CHANGED = "labels.changed", "changed the words for nurses"
         VERSION_SAVED = "version.saved", "saved a version"
         VERSION_IMPORTED = "version.imported", "imported a rule base"
         VERSION_ACTIVATED = "version.activated", "activated a version"

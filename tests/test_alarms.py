@@ -58,7 +58,9 @@ def test_a_ward_page_opened_after_the_call_announces_the_unanswered_alert(client
     page = ward_page(client, visit)
     shown = banner(page)
     assert " hidden" not in shown.split(">", 1)[0]
-    assert "Call from Margaret Ellis, room 12:" in text(shown)
+    assert "Call from Margaret Ellis, room 12: Distressed for 2 s (face strongly negative)" in (
+        text(shown)
+    )
     assert "dashboard/alarms.js" in page
     # The ward page lists the alerts with their answers: its banner has no second button.
     assert "Acknowledge" not in shown

@@ -35,14 +35,15 @@ class NurseOpensTheWard(LiveServerTestCase):
         self.addCleanup(stop_chromium, self.playwright, self.browser)
         self.page = self.browser.new_page()
 
-    def the_robot_calls(self, start: float = 0.0, **reading):
+    def the_robot_calls(self, start: float = 0.0, seconds: float = 6.0, **reading):
         """The robot's decisions for the patient, a distressed face by default.
 
         On a thread of its own: the decisions announce themselves to the ward, which a thread
         running Playwright's event loop may not do."""
         reading = {"face": "distressed"} | reading
         with ThreadPoolExecutor(max_workers=1) as thread:
-            decided = thread.submit(stream, self.visit, start, start + 6, **reading).result()
+            stop = start + seconds
+            decided = thread.submit(stream, self.visit, start, stop, **reading).result()
         return decided
 
     def open_the_ward(self):
@@ -97,3 +98,15 @@ class TheAlarmComesBackWhileThePatientKeepsCalling(NurseOpensTheWard):
         expect(page).to_have_title(re.compile(r"^ALARM \(1\)"))
         expect(page.locator("#alerts")).to_contain_text("re-alerted: still calling 2 s after")
         assert Alert.objects.get().realerts == 1
+
+
+class TheAlarmSaysWhyInWords(NurseOpensTheWard):
+    def test_the_nurse_reads_why_the_robot_called_in_plain_words(self):
+        self.the_robot_calls(seconds=16, face="calm", sound=36, head=26)
+        page = self.open_the_ward()
+        why = "Quiet and looking down for 14 s (voice 36 dB, head 26° down)"
+        banner = page.locator("#banner")
+        expect(banner).to_contain_text(f"Call from {self.patient.full_name}, room 5: {why}")
+        expect(banner).to_contain_text("!! Medium priority")
+        expect(banner.locator(".alarm-medium")).to_have_count(1)
+        expect(page.locator("#alerts [data-field=reason]")).to_have_text(why)

@@ -25,8 +25,7 @@ def test_a_persisting_distress_raises_one_high_priority_alert_with_its_reason(vi
     assert alert.state == "active" and alert.priority == "high"
     assert alert.patient == visit.patient and alert.room == visit.patient.room
     assert alert.decision == next(d for d in decisions if d.call_raised)
-    assert "emotion IS negative (1.00)" in alert.reason
-    assert "emotion -0.90" in alert.reason
+    assert alert.reason == "Distressed for 2 s (face strongly negative)"
 
 
 def test_a_new_call_while_the_alert_is_open_updates_it_instead_of_adding_one(visit):

@@ -12,6 +12,7 @@ from django.core.exceptions import ValidationError
 from django.db import transaction
 
 import fkbs
+from dashboard import labels
 from dashboard.models import Draft
 from dashboard.workbench import audit, versions
 from dashboard.workbench import spec as specs
@@ -292,6 +293,9 @@ def rename_term(draft: Draft, variable: str, old: str, new: str, by) -> Draft:
     var["terms"][index]["name"] = new
     for rule in spec["rules"]:
         rule["text"] = _renamed(rule["text"], variable, old, new)
+    words = spec.get("labels", {}).get(variable, {}).get("terms", {})
+    if old in words:
+        words[new] = words.pop(old)
     _keep(
         draft,
         spec,
@@ -319,6 +323,7 @@ def delete_term(draft: Draft, variable: str, name: str, by) -> Draft:
     if len(var["terms"]) == 1:
         raise DraftError(f"{variable} needs at least one term")
     before = var["terms"].pop(index)
+    spec.get("labels", {}).get(variable, {}).get("terms", {}).pop(name, None)
     _keep(
         draft,
         spec,
@@ -328,6 +333,46 @@ def delete_term(draft: Draft, variable: str, name: str, by) -> Draft:
         before,
         None,
     )
+    return draft
+
+
+# ------------------------------------------------------------------------ words for nurses
+
+
+def label_defaults(spec: dict) -> dict:
+    """The words each input and term has without an expert's own: what an alert says now."""
+    words = labels.Words()
+    return {
+        v["name"]: {
+            "label": words.variable(v["name"]),
+            "unit": words.unit(v["name"]),
+            "terms": {t["name"]: words.term(v["name"], t["name"]) for t in v["terms"]},
+        }
+        for v in spec["inputs"]
+    }
+
+
+@transaction.atomic
+def set_labels(draft: Draft, words, by) -> Draft:
+    """The words nurses read in an alert's reason for the draft's inputs and terms."""
+    draft = Draft.objects.select_for_update().get(pk=draft.pk)
+    try:
+        kept = labels.clean(words, draft.spec["inputs"])
+    except labels.LabelError as error:
+        raise DraftError(str(error)) from None
+    spec = specs.copy_spec(draft.spec)
+    before = spec.get("labels", {})
+    if kept != before:
+        spec["labels"] = kept
+        _keep(
+            draft,
+            spec,
+            by,
+            audit.Action.LABELS_CHANGED,
+            f"changed the words for nurses in {draft}",
+            before,
+            kept,
+        )
     return draft
 
 
@@ -379,7 +424,8 @@ def import_rule_base(filename: str, content: bytes, by) -> Draft:
         engine = IMPORT_FORMATS[suffix](text, path=PurePath(filename).name)
     except fkbs.FKBSError as error:
         raise DraftError(f"nothing was imported: {error}") from None
-    spec = specs.spec_from_engine(engine, [(int(n), r) for n, r in specs.DISABLED.findall(text)])
+    disabled = [(int(n), r) for n, r in specs.DISABLED.findall(text)]
+    spec = specs.spec_from_engine(engine, disabled, labels.parse(text))
     try:
         checked_fcl(spec)
     except DraftError as error:

@@ -10,11 +10,14 @@ A spec is JSON::
      "outputs": [{"name": "nurse_call", "min": 0, "max": 1, "terms": [...],
                   "defuzzifier": "centroid", "default": 0}],
      "rules": [{"text": "IF emotion IS negative THEN nurse_call IS yes", "weight": 1.0,
-                "enabled": true}]}
+                "enabled": true}],
+     "labels": {"sound": {"label": "voice", "unit": "dB", "terms": {"low": "quiet"}}}}
 
 An output's ``default`` is null for NaN (JSON has no NaN). Disabled rules have no meaning to
 the engine; a version keeps them as ``// disabled rule N: ...;`` lines of its FCL, so a draft
-started from it gets them back in place.
+started from it gets them back in place. ``labels`` are the words nurses read for the inputs
+and their terms (``dashboard.labels``), only those an expert gave; they ride in the FCL as
+``// label ...`` comment lines.
 """
 
 import copy
@@ -24,6 +27,7 @@ import re
 import numpy as np
 
 import fkbs
+from dashboard import labels
 from fkbs.rules import parse_rule
 from fkbs.terms import make
 
@@ -41,7 +45,9 @@ def _term_spec(term) -> dict:
     return {"name": term.name, "kind": term.kind, "params": list(term.params)}
 
 
-def spec_from_engine(engine: fkbs.Engine, disabled: list[tuple[int, str]] = ()) -> dict:
+def spec_from_engine(
+    engine: fkbs.Engine, disabled: list[tuple[int, str]] = (), words: dict | None = None
+) -> dict:
     rules = [{"text": r.text, "weight": 1.0, "enabled": True} for r in engine.rules]
     for rule in rules:
         split_weight(rule)
@@ -79,6 +85,7 @@ def spec_from_engine(engine: fkbs.Engine, disabled: list[tuple[int, str]] = ()) 
             for v in engine.outputs
         ],
         "rules": rules,
+        "labels": labels.for_inputs(words or {}, [v.name for v in engine.inputs]),
     }
 
 
@@ -128,6 +135,10 @@ def engine_from_spec(spec: dict) -> fkbs.Engine:
 
 def fcl_from_spec(spec: dict) -> str:
     text = fkbs.dumps_fcl(engine_from_spec(spec))
+    words = labels.fcl_lines(spec.get("labels") or {})
+    if words:
+        head, tail = text.split("\n", 1)
+        text = "\n".join([head, *words, tail])
     disabled = [
         f"    // disabled rule {n}: {rule_line(r)};"
         for n, r in enumerate(spec["rules"], start=1)
@@ -142,7 +153,7 @@ def fcl_from_spec(spec: dict) -> str:
 def spec_from_fcl(text: str) -> dict:
     engine = fkbs.loads_fcl(text)
     disabled = [(int(n), rule) for n, rule in DISABLED.findall(text)]
-    return spec_from_engine(engine, disabled)
+    return spec_from_engine(engine, disabled, labels.parse(text))
 
 
 def term_names(spec: dict, role: str) -> dict[str, list[str]]:

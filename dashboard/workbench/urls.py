@@ -11,6 +11,7 @@ urlpatterns = [
     path("drafts/<int:pk>/rules/", views.draft_rules, name="workbench-draft-rules"),
     path("drafts/<int:pk>/terms/", views.draft_terms, name="workbench-draft-terms"),
     path("drafts/<int:pk>/variables/", views.draft_variables, name="workbench-draft-variables"),
+    path("drafts/<int:pk>/labels/", views.draft_labels, name="workbench-draft-labels"),
     path("drafts/<int:pk>/sandbox/", views.draft_sandbox, name="workbench-draft-sandbox"),
     path("drafts/<int:pk>/surface.json", views.draft_surface, name="workbench-draft-surface"),
     path("drafts/<int:pk>/save/", views.draft_save, name="workbench-draft-save"),

@@ -78,6 +78,27 @@ def _variables(old: dict, new: dict, role: str) -> list[str]:
     return lines
 
 
+def _labels(old: dict, new: dict) -> list[str]:
+    """What changed in the words nurses read, one line per input or term."""
+
+    def flat(spec: dict) -> dict[str, str]:
+        words = {}
+        for variable, entry in spec.get("labels", {}).items():
+            for key in ("label", "unit"):
+                if entry.get(key):
+                    words[f"{key} of {variable}"] = entry[key]
+            for term, said in entry.get("terms", {}).items():
+                words[f"words for {variable}.{term}"] = said
+        return words
+
+    a, b = flat(old), flat(new)
+    return [
+        f"{what}: {a.get(what, '(default)')} → {b.get(what, '(default)')}"
+        for what in sorted(a.keys() | b.keys())
+        if a.get(what) != b.get(what)
+    ]
+
+
 def _rule_lines(spec: dict) -> list[str]:
     return [
         specs.rule_line(r) + ("" if r.get("enabled", True) else "   (disabled)")
@@ -97,7 +118,7 @@ def diff(old: RuleBaseVersion, new: RuleBaseVersion) -> dict:
         for key in sorted(set(a["settings"]) | set(b["settings"]))
         if a["settings"].get(key) != b["settings"].get(key)
     ]
-    terms = _variables(a, b, "inputs") + _variables(a, b, "outputs")
+    terms = _variables(a, b, "inputs") + _variables(a, b, "outputs") + _labels(a, b)
     ra, rb = _rule_lines(a), _rule_lines(b)
     rules = []
     matcher = difflib.SequenceMatcher(a=ra, b=rb, autojunk=False)

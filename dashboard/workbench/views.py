@@ -73,7 +73,13 @@ def _draft_state(draft: Draft) -> dict:
                     "terms": terms,
                 }
             )
-    return {"variables": variables, "rules": spec["rules"], "lint": drafts.lint(spec)}
+    return {
+        "variables": variables,
+        "rules": spec["rules"],
+        "lint": drafts.lint(spec),
+        "labels": spec.get("labels", {}),
+        "label_defaults": drafts.label_defaults(spec),
+    }
 
 
 # ---------------------------------------------------------------------------------- pages
@@ -212,6 +218,18 @@ def draft_variables(request, pk):
         return _refused(error)
     except (TypeError, ValueError):
         return JsonResponse({"error": "the range must be two numbers"}, status=400)
+    return JsonResponse(_draft_state(draft))
+
+
+@requires(EDIT)
+@require_POST
+def draft_labels(request, pk):
+    """The words nurses read for the inputs and terms: ``{"labels": {input: {...}}}``."""
+    draft = get_object_or_404(Draft, pk=pk)
+    try:
+        draft = drafts.set_labels(draft, _body(request).get("labels"), request.user)
+    except drafts.DraftError as error:
+        return _refused(error)
     return JsonResponse(_draft_state(draft))
 
 
