@@ -94,9 +94,36 @@ class Alert(models.Model):
         related_name="+",
     )
     outcome = models.CharField(max_length=12, choices=Outcome.choices, blank=True)
+    escalate_at = models.DateTimeField(
+        null=True,
+        blank=True,
+        help_text="When the alert escalates if nobody has acknowledged it by then; the sweep "
+        "fires it.",
+    )
     escalated_at = models.DateTimeField(null=True, blank=True)
     escalated_to = models.CharField(
         max_length=150, blank=True, help_text="Who heard of it when nobody answered in time."
+    )
+    escalated_to_person = models.ForeignKey(
+        settings.AUTH_USER_MODEL,
+        on_delete=models.SET_NULL,
+        null=True,
+        blank=True,
+        related_name="+",
+        help_text="The charge nurse it escalated to: she sees it on whichever ward page she has "
+        "open.",
+    )
+    realert_at = models.DateTimeField(
+        null=True,
+        blank=True,
+        help_text="When an acknowledged alert is announced again if the patient is still calling.",
+    )
+    realerted_at = models.DateTimeField(null=True, blank=True)
+    realerts = models.PositiveIntegerField(
+        default=0, help_text="Times it was announced again after an acknowledgement."
+    )
+    calls_since_acknowledged = models.PositiveIntegerField(
+        default=0, help_text="Calls folded in since the last acknowledgement: still calling."
     )
 
     class Meta:
@@ -112,11 +139,53 @@ class Alert(models.Model):
             models.Index(fields=["ward", "state"]),
             # The ward board's "last call" of each patient, whatever their history.
             models.Index(fields=["patient", "-last_call_at"], name="alert_last_call_by_patient"),
+            models.Index(
+                fields=["escalate_at"],
+                condition=models.Q(escalate_at__isnull=False),
+                name="alert_escalation_due",
+            ),
+            models.Index(
+                fields=["realert_at"],
+                condition=models.Q(realert_at__isnull=False),
+                name="alert_realert_due",
+            ),
         ]
         permissions = [("answer_alert", "Can acknowledge and resolve alerts, report missed calls")]
 
     def __str__(self) -> str:
         return f"{self.get_priority_display()} alert for {self.patient.full_name} ({self.state})"
+
+
+class AlertEvent(models.Model):
+    """One thing that happened to an alert, who did it and when: its history, as nurses see it."""
+
+    class Kind(models.TextChoices):
+        RAISED = "raised", "raised"
+        CALLED = "called", "called again"
+        ACKNOWLEDGED = "acknowledged", "acknowledged"
+        REALERTED = "realerted", "re-alerted"
+        ESCALATED = "escalated", "escalated"
+        RESOLVED = "resolved", "resolved"
+        REPORTED = "reported", "reported as a missed call"
+
+    alert = models.ForeignKey(Alert, on_delete=models.CASCADE, related_name="events")
+    kind = models.CharField(max_length=12, choices=Kind.choices)
+    at = models.DateTimeField(default=timezone.now)
+    by = models.ForeignKey(
+        settings.AUTH_USER_MODEL,
+        on_delete=models.PROTECT,
+        null=True,
+        blank=True,
+        related_name="+",
+    )
+    note = models.CharField(max_length=200, blank=True)
+
+    class Meta:
+        ordering = ["at", "pk"]
+        indexes = [models.Index(fields=["alert", "kind", "-at"])]
+
+    def __str__(self) -> str:
+        return f"{self.alert_id} {self.kind} at {self.at:%H:%M:%S}"
 
 
 class Survey(models.Model):
@@ -215,6 +284,7 @@ class AuditEntry(models.Model):
         TERM_RENAMED = "term.renamed", "renamed a term"
         TERM_DELETED = "term.deleted", "deleted a term"
         VARIABLE_ADDED = "variable.added", "added a variable"
+        LABELS_CHANGED = "labels.changed", "changed the words for nurses"
         VERSION_SAVED = "version.saved", "saved a version"
         VERSION_IMPORTED = "version.imported", "imported a rule base"
         VERSION_ACTIVATED = "version.activated", "activated a version"

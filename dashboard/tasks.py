@@ -1,15 +1,11 @@
 from celery import shared_task
 
-from dashboard.alerts import escalate, escalate_overdue
+from dashboard.alerts import sweep
 
 
-@shared_task(name="dashboard.escalate_alert", acks_late=True)
-def escalate_alert(alert_id: int) -> bool:
-    """Escalate one alert if still unacknowledged; running it twice escalates it once."""
-    return escalate(alert_id)
-
-
-@shared_task(name="dashboard.escalate_overdue_alerts", acks_late=True)
-def escalate_overdue_alerts() -> int:
-    """Every few seconds from celery beat: catches alerts whose own timer was lost."""
-    return escalate_overdue()
+# Not acks_late: a sweep lost with its worker is the next sweep's work, seconds later, and a
+# worker holds no unacknowledged message for it while it waits for the next task.
+@shared_task(name="dashboard.sweep_alerts")
+def sweep_alerts() -> dict[str, int]:
+    """Every few seconds from celery beat: fires the escalations and re-alerts that are due."""
+    return sweep()

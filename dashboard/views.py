@@ -72,9 +72,20 @@ def ward_detail(request, pk):
             "spark_window_ms": int(board.SPARK_WINDOW.total_seconds() * 1000),
             "wall": request.GET.get("wall") == "1",
             "robots": _robots(request.user).filter(ward=ward),
-            "alerts": alerts.open_alerts(ward.pk),
+            "alerts": alerts.open_alerts(ward.pk, request.user).prefetch_related("events__by"),
         },
     )
+
+
+@never_cache
+@requires("robot.view_ward")
+def ward_alarms(request, pk):
+    """The ward's alarm banner alone: the alarm component refreshes itself from it."""
+    ward = get_object_or_404(wards_of(request.user), pk=pk)
+    next_url = _next_page(request, ward.get_absolute_url())
+    buttons = request.GET.get("buttons") != "0"
+    context = alerts.alarm_context(ward, request, buttons, next_url)
+    return render(request, "dashboard/_alarm_list.html", context)
 
 
 def _answer_alert(request, pk, answer, done: str):

@@ -259,6 +259,12 @@ ALERT_ESCALATE_AFTER_S = env_int("RNA_ALERT_ESCALATE_AFTER_S", 120, minimum=10)
 # A nurse's answer to an alert moves the weights of that patient ("patient") or of their
 # ward ("ward"), never every ward's.
 LEARNING_SCOPE = env_choice("RNA_LEARNING_SCOPE", "patient", {"patient", "ward"})
+# An acknowledged alert whose patient is still calling this many seconds after the
+# acknowledgement (or calls again any time later) is announced again as unanswered.
+ALERT_REALERT_AFTER_S = env_int("RNA_ALERT_REALERT_AFTER_S", 120, minimum=10)
+# How often the sweep (celery beat, or the server itself in process) fires the escalations and
+# re-alerts that are due: each happens at most this many seconds after its time.
+ALERT_SWEEP_S = env_int("RNA_ALERT_SWEEP_S", 5, minimum=1)
 # Frames kept in a visit's recording (consenting patients only) are deleted after this many days.
 RECORDING_RETENTION_DAYS = env_int("RNA_RECORDING_RETENTION_DAYS", 30, minimum=1)
 # Per-frame records (readings, the decision's trace) are kept this long; behaviour changes,

@@ -12,7 +12,7 @@ history would grow by about a gigabyte a robot-day and every page over it would 
   *rollup* per patient and minute (emotion states, valence, each reading, C for each
   behaviour, what was missing, calls); and, elsewhere, alerts and surveys.
 
-``keep_history`` (celery beat every few minutes; in process the server runs it) rolls the
+``keep_history`` (celery beat every minute; in process the server runs it) rolls the
 complete minutes up, then removes the raw records older than the retention window, in bounded
 batches. It is idempotent (a minute is rolled up afresh from its decisions, replacing what was
 there) and resumable (marks say how far each part has got, and move only once a batch has

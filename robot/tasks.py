@@ -14,6 +14,8 @@ from robot.task_queue import enqueue
 
 logger = logging.getLogger(__name__)
 
+KEEP_HISTORY_BUDGET_S = 3.0
+
 
 @shared_task(name="robot.ping")
 def ping() -> dict:
@@ -69,4 +71,5 @@ def purge_recordings() -> int:
 @shared_task(name="robot.keep_history")
 def keep_history() -> dict:
     """Roll the settled minutes up and remove raw records past retention (celery beat)."""
-    return history.keep_history()
+    # Short runs: in process the alert sweep waits behind it on the same thread.
+    return history.keep_history(budget_s=KEEP_HISTORY_BUDGET_S)

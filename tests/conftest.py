@@ -174,6 +174,9 @@ def _media_in_a_temporary_folder(tmp_path_factory):
 
     media = override_settings(
         MEDIA_ROOT=tmp_path_factory.mktemp("media"),
+        # The tests' observations carry fixed dates in the past: the history's purge, which
+        # servers run by themselves, keeps them unless a test says otherwise.
+        RAW_RETENTION_HOURS=24 * 365 * 10,
         # Pages find static files where they lie; the hashed manifest is collectstatic's.
         STORAGES={
             **settings.STORAGES,

@@ -9,8 +9,8 @@ from django.core.files.base import ContentFile
 from django.urls import reverse
 
 from dashboard.models import Draft, ReplayRun, Survey
-from robot.pipeline import decide
 from robot.models import Visit
+from robot.pipeline import decide
 from tests.browser import axe_violations, expect
 from tests.cognition import observe
 from tests.pages import an_expert

@@ -22,6 +22,12 @@ from tests.robots import jpeg_of_a_face
 
 pytestmark = pytest.mark.django_db
 
+
+@pytest.fixture(autouse=True)
+def three_days_of_frames(settings):
+    settings.RAW_RETENTION_HOURS = 72
+
+
 HOUR = datetime.timedelta(hours=1)
 
 
