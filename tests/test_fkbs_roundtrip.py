@@ -90,10 +90,24 @@ def engines(draw):
     )
 
 
+# Below this a rule's strength is rounding: NOT (x IS not t) is 1 - (1 - t(x)), which is 0 where
+# t(x) is 1e-18 in a Gaussian's tail, and t(x) itself is not; a rule that fires at 1e-18 moves the
+# output from its default to the centroid, so outputs are compared where the rules fire clearly.
+ROUNDING = 1e-9
+
+
 def _same(a, b):
     pts = {v.name: np.linspace(0, 10, 23) for v in a.inputs}
     ra, rb = a.evaluate_batch(pts), b.evaluate_batch(pts)
-    np.testing.assert_allclose(ra["out"], rb["out"], atol=1e-12)
+    clear = []
+    for k in range(23):
+        point = {name: values[k] for name, values in pts.items()}
+        sa = a.evaluate(point, trace=True).strengths
+        sb = b.evaluate(point, trace=True).strengths
+        np.testing.assert_allclose(sa, sb, atol=1e-12)
+        clear.append(all(s == 0 or s > ROUNDING for s in sa + sb))
+    assert any(clear), "no point where the rules fire clearly to compare"
+    np.testing.assert_allclose(ra["out"][clear], rb["out"][clear], atol=1e-12)
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -163,7 +163,10 @@ async def test_frames_beyond_the_byte_rate_are_refused_and_not_stored(robot, pat
     answers = await _answers(socket, sent)
     assert answers[sent[0]]["op"] == "ack"
     refused = [a for a in answers.values() if a["op"] == "error"]
-    assert refused and {(a["code"], a["field"]) for a in refused} == {("rate_limited", "frame")}
+    # Which message meets the empty allowance, a frame or the next observation's text, depends
+    # on how fast the server reads them; either way it is refused for the byte rate.
+    assert refused and {a["code"] for a in refused} == {"rate_limited"}
+    assert all("bytes a second" in a["message"] for a in refused)
     acks = {ref for ref, answer in answers.items() if answer["op"] == "ack"}
     stored = await db(lambda: set(Observation.objects.values_list("message_id", flat=True)))()
     assert stored == acks
