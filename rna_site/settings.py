@@ -139,10 +139,13 @@ def _databases() -> dict:
                 "NAME": DATA_DIR / "rna.sqlite3",
                 # Workers and the server write concurrently: take the write lock at BEGIN
                 # so a read-then-write transaction waits instead of failing "database is locked".
+                # In WAL mode, synchronous=NORMAL syncs the log at checkpoints, not at every
+                # commit (a commit cost 10 ms, a frame's whole decision takes less): the file
+                # stays whole through a crash; a power cut may lose the last commits before it.
                 "OPTIONS": {
                     "transaction_mode": "IMMEDIATE",
                     "timeout": 20,
-                    "init_command": "PRAGMA journal_mode=WAL;",
+                    "init_command": "PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL;",
                 },
                 # A file, not memory, so live-server tests with real WebSockets can share it;
                 # one per test run, so two runs on one machine never write the same file.

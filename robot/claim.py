@@ -59,14 +59,17 @@ def take_turns(limit: int, own_visit_id: int | None = None) -> list[Turn]:
     that worker is deciding an earlier frame of the visit.
     """
     waiting = Observation.objects.filter(status=Observation.Status.PENDING).values("visit_id")
-    states = VisitState.objects.filter(visit_id__in=waiting).order_by(
-        F("served_at").asc(nulls_first=True), "pk"
+    states = (
+        VisitState.objects.select_related("episode")
+        .filter(visit_id__in=waiting)
+        .order_by(F("served_at").asc(nulls_first=True), "pk")
     )
     if locks_rows():
         states = states.select_for_update(skip_locked=True, of=("self",))
     chosen = list(states[:limit])
     if not chosen and own_visit_id is not None and locks_rows():
-        chosen = list(VisitState.objects.select_for_update().filter(visit_id=own_visit_id))
+        own = VisitState.objects.select_related("episode").select_for_update(of=("self",))
+        chosen = list(own.filter(visit_id=own_visit_id))
     turns = []
     for state in chosen:
         observation = next_frame(state)
@@ -77,13 +80,16 @@ def take_turns(limit: int, own_visit_id: int | None = None) -> list[Turn]:
 
 def next_frame(state: VisitState) -> Observation | None:
     """The visit's oldest frame still waiting, once those beyond the newest few are shed."""
-    shed_backlog(state.visit_id)
-    return (
+    newest = list(
         Observation.objects.select_related("visit__patient", "robot", "session")
         .filter(visit_id=state.visit_id, status=Observation.Status.PENDING)
-        .order_by("ts", "pk")
-        .first()
+        .order_by("-ts", "-pk")[: WAITING_FRAMES_PER_ROBOT + 1]
     )
+    # One query when the visit keeps up; the backlog is counted and shed only when it does not.
+    if len(newest) > WAITING_FRAMES_PER_ROBOT:
+        shed_backlog(state.visit_id)
+        newest = newest[:WAITING_FRAMES_PER_ROBOT]
+    return newest[-1] if newest else None
 
 
 def shed_backlog(visit_id: int, keep: int = WAITING_FRAMES_PER_ROBOT) -> list[int]:

@@ -70,7 +70,8 @@ def episode_state(decision: Decision) -> tuple[str, list[str], str]:
 
 def extend_episode(memory: VisitState, decision: Decision) -> Episode:
     """Inside the decision's transaction: extend the visit's episode with the decision, or begin
-    a new one when the state changed (or after a pause); the episode."""
+    a new one when the state changed (or after a pause); the episode, also set as the memory's
+    (which the caller saves)."""
     mood, actions, expression = episode_state(decision)
     valence = decision.perception.get("valence")
     calling = [r["rule"] for r in decision.reasons.get("call", [])]
@@ -110,9 +111,8 @@ def extend_episode(memory: VisitState, decision: Decision) -> Episode:
     for rule in calling:
         episode.reasons[str(rule)] = episode.reasons.get(str(rule), 0) + 1
     episode.save()
-    if memory.episode_id != episode.pk:
-        memory.episode = episode
-        VisitState.objects.filter(pk=memory.pk).update(episode=episode)
+    # The caller writes the visit's memory, its episode with it.
+    memory.episode = episode
     return episode
 
 

@@ -3,6 +3,7 @@
 import datetime
 import hashlib
 import secrets
+import uuid
 
 from django.conf import settings
 from django.core.exceptions import ValidationError
@@ -473,6 +474,19 @@ class KnowledgeFact(models.Model):
 
     def __str__(self) -> str:
         return f"{self.key} = {self.value!r}" + (f" on {self.ward}" if self.ward_id else "")
+
+
+class KnowledgeRevision(models.Model):
+    """The knowledge base's revision: a token written anew with every change to what a decision
+    reads besides its visit (facts, weights, the active rule base and perception models, face
+    enrolments). Workers keep what they read under the token and read again when it changes
+    (robot.revision). One row."""
+
+    token = models.UUIDField(default=uuid.uuid4)
+    changed_at = models.DateTimeField(auto_now=True)
+
+    def __str__(self) -> str:
+        return f"knowledge revision {self.token} ({self.changed_at:%Y-%m-%d %H:%M:%S})"
 
 
 class VisitState(models.Model):

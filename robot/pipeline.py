@@ -30,8 +30,8 @@ from django.conf import settings
 from django.db import DatabaseError, transaction
 from django.utils import timezone
 
-from robot import claim, events, history
-from robot.behaviour import actions, approach
+from robot import claim, events, history, revision
+from robot.behaviour import actions, approach, recording
 from robot.cognition import step
 from robot.cognition.step import Knowledge, Percept, VisitState
 from robot.knowledge.facts import facts_for
@@ -59,7 +59,9 @@ def run(observation_id: int, batch_size: int | None = None) -> tuple[Decision | 
             # Decided in another's round, shed, refused: under overload most tasks end here,
             # so they end at the cost of one query.
             return decision_of(observation_id), False
-        serve_round(batch_size, own_visit_id=own["visit_id"])
+        for decision in serve_round(batch_size, own_visit_id=own["visit_id"]):
+            if decision.observation_id == observation_id:
+                return decision, False
     status = Observation.objects.filter(pk=observation_id).values_list("status", flat=True).first()
     return decision_of(observation_id), status == Observation.Status.PENDING
 
@@ -70,7 +72,7 @@ def decision_of(observation_id: int) -> Decision | None:
 
 def serve_round(batch_size: int, own_visit_id: int | None = None) -> list[Decision]:
     """One round: take turns, read their frames together, decide each; the decisions made."""
-    with _round():
+    with revision.one_reading(), _round():
         turns = claim.take_turns(max(1, batch_size), own_visit_id)
         if not turns:
             return []
@@ -99,7 +101,13 @@ def _round():
 def _decide_in_turn(turn: claim.Turn, seen: Perceived) -> Decision | None:
     """The turn's decision; a frame that cannot be decided is refused alone."""
     try:
-        return decide(turn.observation.pk, seen)
+        with transaction.atomic():
+            return _decide(turn.observation, turn.state, seen)
+    except MemoryMoved:
+        # Another worker applied a frame of the visit meanwhile (SQLite takes no lock for a
+        # turn): nothing was kept, and the frame waits for its next turn.
+        logger.info("visit %s moved on; %s waits", turn.state.visit_id, turn.observation.pk)
+        return None
     except DatabaseError:
         # The database, not the frame: the whole task is retried (nothing was committed).
         raise
@@ -129,7 +137,7 @@ def decide(observation_id: int, perceived: Perceived | None = None) -> Decision 
     are applied one at a time and in time order; one older than an observation already applied
     is refused, not reordered.
     """
-    with transaction.atomic():
+    with revision.one_reading(), transaction.atomic():
         observation = (
             # Only the observation's row: locking the visit's and robot's too would stop the
             # link storing the robot's next frames (their foreign keys) until this commits.
@@ -150,36 +158,46 @@ def decide(observation_id: int, perceived: Perceived | None = None) -> Decision 
             .select_for_update(of=("self",))
             .get_or_create(visit=observation.visit)
         )
-        if memory.last_ts is not None and observation.ts < memory.last_ts:
-            refuse(observation, f"older than an observation already applied ({memory.last_ts})")
-            claim.served(memory)
-            return None
-        decision = _store(observation, memory, perceived)
-        actions.act(decision)
-        return decision
+        return _decide(observation, memory, perceived)
 
 
-def _store(observation: Observation, memory: VisitMemory, perceived: Perceived | None):
+class MemoryMoved(Exception):
+    """The visit's memory changed since the turn read it: the turn's frame was not decided."""
+
+
+def _decide(
+    observation: Observation, memory: VisitMemory, perceived: Perceived | None
+) -> Decision | None:
+    """Inside a transaction, with the pending observation and its visit's memory as read under
+    the visit's turn: decide, store and act."""
+    if memory.last_ts is not None and observation.ts < memory.last_ts:
+        refuse(observation, f"older than an observation already applied ({memory.last_ts})")
+        claim.served(memory)
+        return None
+    decision, announce = _store(observation, memory, perceived)
+    actions.act(decision, announce)
+    return decision
+
+
+def _store(
+    observation: Observation, memory: VisitMemory, perceived: Perceived | None
+) -> tuple[Decision, bool]:
+    """Store the decision, the readings and the visit's memory: a few writes, one per row;
+    the decision and whether the ward's pages should hear of it."""
     timings = dict(perceived.timings_ms) if perceived else {}
     visit = observation.visit
     patient = visit.patient
+    applied_before = memory.last_ts
     if perceived is not None:
         perceived.apply(observation)
-        observation.save(
-            update_fields=["emotions", "environment", "head_pitch", "sound_db", "user_action"]
-        )
         memory.perception = remember(memory.perception, observation, perceived)
     started = time.perf_counter()
-    profile = WeightProfile.for_patient(patient)
+    profile = weights_for(patient)
     knowledge = Knowledge(active_rule_base(), facts_for(patient.ward_id))
     outcome, after = step.decide(
         Percept.of(observation), VisitState.from_json(memory.state), knowledge, profile.weights
     )
     timings["decision"] = round((time.perf_counter() - started) * 1000, 3)
-    memory.state = after.to_json()
-    memory.last_ts = observation.ts
-    memory.served_at = timezone.now()
-    memory.save(update_fields=["state", "perception", "last_ts", "served_at"])
     record = outcome.record()
     record["perception"] = {**record["perception"], **(perceived.summary() if perceived else {})}
     decision = Decision.objects.create(
@@ -194,7 +212,42 @@ def _store(observation: Observation, memory: VisitMemory, perceived: Perceived |
         weight_revision=profile.revision,
         timings_ms=timings,
     )
-    Observation.objects.filter(pk=observation.pk).update(status=Observation.Status.DECIDED)
     observation.status = Observation.Status.DECIDED
-    history.extend_episode(memory, decision)
-    return decision
+    Observation.objects.filter(pk=observation.pk).update(
+        status=observation.status,
+        **{field: getattr(observation, field) for field in PERCEIVED_FIELDS},
+        **recording.release_files(observation, decision),
+    )
+    episode = history.extend_episode(memory, decision)
+    memory.state = after.to_json()
+    memory.last_ts = observation.ts
+    memory.served_at = timezone.now()
+    _save_memory(memory, applied_before)
+    announce = actions.worth_drawing(decision, applied_before, episode.first_decision_id)
+    return decision, announce
+
+
+# What perception writes into the observation it read.
+PERCEIVED_FIELDS = ("emotions", "environment", "head_pitch", "sound_db", "user_action")
+
+
+def _save_memory(memory: VisitMemory, applied_before) -> None:
+    """Write the visit's memory, unless another worker applied a frame of the visit since it
+    was read (then ``MemoryMoved``, and the transaction keeps nothing)."""
+    unchanged = {"last_ts__isnull": True} if applied_before is None else {"last_ts": applied_before}
+    written = VisitMemory.objects.filter(pk=memory.pk, **unchanged).update(
+        state=memory.state,
+        perception=memory.perception,
+        last_ts=memory.last_ts,
+        served_at=memory.served_at,
+        episode=memory.episode,
+    )
+    if not written:
+        raise MemoryMoved(memory.visit_id)
+
+
+def weights_for(patient) -> WeightProfile:
+    """The patient's weights in force, kept until the knowledge base changes."""
+    return revision.kept(
+        ("weights", patient.pk, patient.ward_id), lambda: WeightProfile.for_patient(patient)
+    )

@@ -109,7 +109,8 @@ class NurseWatchingAPatient(SignedInNurse):
         expect(timeline).to_have_attribute("data-points", "0")
         expect(timeline.locator(".main-svg").first).to_be_visible()
 
-        self.stream_in_the_background(4)
+        # The ward's pages get two timeline points a second of a steady visit.
+        self.stream_in_the_background(7)
         page.wait_for_function(
             "Number(document.getElementById('timeline').dataset.points) >= 10", timeout=15_000
         )

@@ -1,14 +1,18 @@
 """What the robot does because of a decision: change its face, record, reassure the patient,
 and tell the people listening."""
 
+import math
+
 from django.db import transaction
 
 from robot import events
-from robot.behaviour.recording import keep_or_discard_frame
 from robot.link.commands import issue
 from robot.models import Decision, RobotCommand
 
 CALL_MESSAGE = "I have asked a nurse to come and see you."
+# What a patient's timeline on the ward's pages draws: two points a second is smooth at the
+# pages' widths, and a tenth of what ten robots at 5 frames a second would otherwise send.
+TIMELINE_POINTS_PER_S = 2
 
 
 def commands_for_decision(decision) -> list[RobotCommand]:
@@ -29,11 +33,25 @@ def commands_for_decision(decision) -> list[RobotCommand]:
     return issued
 
 
-def act(decision: Decision) -> None:
-    """Inside the decision's transaction: keep or drop its frame, command the robot, and
-    announce it (the dashboard turns a call into an alert in the same transaction; the ward's
-    browsers hear of the decision once it is committed)."""
-    keep_or_discard_frame(decision.observation, decision)
+def act(decision: Decision, announce: bool = True) -> None:
+    """Inside the decision's transaction: command the robot and tell the ward (the dashboard
+    turns a call into an alert in the same transaction; with ``announce`` the ward's pages get
+    the decision's timeline point once it is committed)."""
     commands_for_decision(decision)
     events.decision_made.send(sender=Decision, decision=decision)
-    transaction.on_commit(lambda: events.announce_decision(decision))
+    if announce:
+        transaction.on_commit(lambda: events.announce_decision(decision))
+
+
+def worth_drawing(decision: Decision, applied_before, episode_began_with: int | None) -> bool:
+    """Whether the ward's pages should hear of the decision: each patient's timeline gets at
+    most ``TIMELINE_POINTS_PER_S`` points a second of the robot's time, so a ward of robots
+    at 5 frames a second does not flood every nurse's browser; a decision that changes what the
+    robot does, or begins a new episode of the patient's state, is always sent."""
+    if decision.changes or episode_began_with == decision.pk or applied_before is None:
+        return True
+    return _slot(decision.ts) != _slot(applied_before)
+
+
+def _slot(ts) -> int:
+    return math.floor(ts.timestamp() * TIMELINE_POINTS_PER_S)

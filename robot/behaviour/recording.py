@@ -25,22 +25,28 @@ def is_recording(visit_id: int) -> bool:
     return visit.recording_requested or gates.get("record", {}).get("active", False)
 
 
-def keep_or_discard_frame(observation: Observation, decision) -> bool:
-    """Keep the observation's frame in the recording, or delete it now; True when kept.
-    Its sound, read by now, is deleted in any case: RNA keeps sound levels, never sound."""
+def release_files(observation: Observation, decision) -> dict[str, str]:
+    """The observation's files its decision lets go, as the fields to clear in its row (the
+    caller writes them with the decision); each is deleted from disk once that is committed.
+
+    Its frame is kept in the recording of a consenting patient, else let go; its sound, read by
+    now, is let go in any case: RNA keeps sound levels, never sound.
+    """
+    released = {}
     if observation.audio:
-        name = observation.audio.name
-        Observation.objects.filter(pk=observation.pk).update(audio="")
-        observation.audio.name = ""
-        transaction.on_commit(lambda: observation.audio.storage.delete(name))
-    if not observation.frame:
-        return False
+        released["audio"] = _let_go(observation.audio)
     visit = observation.visit
     recording = "record_data" in decision.actions or visit.recording_requested
-    if recording and visit.patient.consent_to_recording:
-        return True
-    _delete_frame(observation)
-    return False
+    if observation.frame and not (recording and visit.patient.consent_to_recording):
+        released["frame"] = _let_go(observation.frame)
+    return released
+
+
+def _let_go(file) -> str:
+    name, storage = file.name, file.storage
+    file.name = ""
+    transaction.on_commit(lambda: storage.delete(name))
+    return ""
 
 
 def _delete_frame(observation: Observation) -> None:

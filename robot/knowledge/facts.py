@@ -4,6 +4,7 @@ The defaults below are the product's; a ``KnowledgeFact`` row (global, or for on
 replaces one of them without a release. Times are in seconds of the robot's own clock.
 """
 
+from robot import revision
 from robot.models import KnowledgeFact
 
 DEFAULT_FACTS: dict[str, float] = {
@@ -61,7 +62,12 @@ def merge_facts(overrides: dict) -> dict[str, float]:
 
 
 def facts_for(ward_id: int | None) -> dict[str, float]:
-    """The facts in force on a ward: the defaults, the global overrides, then the ward's."""
+    """The facts in force on a ward: the defaults, the global overrides, then the ward's; kept
+    by the process until the knowledge base changes."""
+    return dict(revision.kept(("facts", ward_id), lambda: _read_facts(ward_id)))
+
+
+def _read_facts(ward_id: int | None) -> dict[str, float]:
     overrides = dict(KnowledgeFact.objects.filter(ward__isnull=True).values_list("key", "value"))
     if ward_id is not None:
         overrides.update(KnowledgeFact.objects.filter(ward_id=ward_id).values_list("key", "value"))

@@ -1,8 +1,8 @@
 """The knowledge base's rule bases: stored versions, the active one, and its compiled engine.
 
-Each process compiles the active version once and checks, with one indexed query per
-decision, whether another version has been activated since, so workers follow an
-expert's activation without a restart.
+Each process compiles the active version once and follows the knowledge base's revision
+(robot.revision) to see whether another version has been activated since, so workers follow an
+expert's activation at their next round, without a restart.
 """
 
 import functools
@@ -16,6 +16,7 @@ from django.db import transaction
 
 import fkbs
 from fkbs import rules as fkbs_rules
+from robot import revision
 from robot.models import RuleBaseVersion
 
 BASELINE_FILE = Path(settings.BASE_DIR) / "rules" / "rna_baseline.fcl"
@@ -115,7 +116,7 @@ _cache: CompiledRuleBase | None = None
 
 def active_rule_base() -> CompiledRuleBase:
     global _cache
-    version_id = RuleBaseVersion.objects.filter(is_active=True).values_list("pk", flat=True).first()
+    version_id = revision.kept(("rule base",), _active_version_id)
     if version_id is None:
         raise NoActiveRuleBase("No rule-base version is active; an expert must activate one.")
     with _cache_lock:
@@ -123,6 +124,10 @@ def active_rule_base() -> CompiledRuleBase:
             fcl = RuleBaseVersion.objects.values_list("fcl", flat=True).get(pk=version_id)
             _cache = compile_rule_base(fcl, version_id)
         return _cache
+
+
+def _active_version_id() -> int | None:
+    return RuleBaseVersion.objects.filter(is_active=True).values_list("pk", flat=True).first()
 
 
 def rule_texts(version_id: int | None) -> list[str]:
@@ -153,6 +158,7 @@ def activate_version(version: RuleBaseVersion) -> None:
     RuleBaseVersion.objects.filter(is_active=True).exclude(pk=version.pk).update(is_active=False)
     RuleBaseVersion.objects.filter(pk=version.pk).update(is_active=True)
     version.is_active = True
+    revision.changed()
 
 
 def ensure_baseline() -> RuleBaseVersion | None:

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from django.conf import settings
 
+from robot import revision
 from robot.models import FaceEnrolment, Observation
 from robot.perception import activity, environment, gesture, voice
 from robot.perception.faces import FrameError
@@ -311,7 +312,7 @@ def perceive_frames(frames: list[Frame]) -> list[Perceived]:
     expressions = iter(read_expressions(decoded, model))
     batch_ms = (time.perf_counter() - started) * 1000
     faces_read = sum(search.found for search in decoded)
-    enrolled = FaceEnrolment.objects.exists() if faces_read else False
+    enrolled = revision.kept(("enrolled",), FaceEnrolment.objects.exists) if faces_read else False
     perceived = []
     for frame, (search, watch) in zip(frames, sightings, strict=True):
         if isinstance(search, Perceived):

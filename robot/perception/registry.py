@@ -1,20 +1,22 @@
 """Perception models as data: stored versions, the active one per modality, loaded once.
 
-Like the rule base, each process loads a modality's active model once and checks, with one
-indexed query per observation, whether another has been activated since, so workers follow
-an activation without a restart. With none active, faces are read by the shipped mini-Xception
-and speech and gestures contribute nothing.
+Like the rule base, each process loads a modality's active model once and follows the
+knowledge base's revision (robot.revision) to see whether another has been activated since, so
+workers follow an activation without a restart. With none active, faces are read by the shipped
+mini-Xception and speech and gestures contribute nothing.
 """
 
 import io
 import threading
 from collections.abc import Callable
+from functools import partial
 
 import torch
 from django.core.files.base import ContentFile
 from django.db import transaction
 from django.db.models import Max
 
+from robot import revision
 from robot.models import PerceptionModel
 from robot.perception import expression, gesture, voice
 
@@ -80,11 +82,13 @@ def activate_model(model: PerceptionModel) -> None:
     others.exclude(pk=model.pk).update(is_active=False)
     PerceptionModel.objects.filter(pk=model.pk).update(is_active=True)
     model.is_active = True
+    revision.changed()
 
 
 def deactivate(modality: str) -> None:
     """Go back to the shipped model (faces) or to none (speech, gestures)."""
     PerceptionModel.objects.filter(modality=modality, is_active=True).update(is_active=False)
+    revision.changed()
 
 
 def load(model: PerceptionModel):
@@ -124,14 +128,18 @@ def _one_thread_for_inference() -> None:
         torch.set_num_threads(1)
 
 
-def active(modality: str):
-    """The modality's active model, loaded once per process and version (0: the shipped one)."""
-    _one_thread_for_inference()
-    active_id = (
+def _active_id(modality: str) -> int:
+    return (
         PerceptionModel.objects.filter(modality=modality, is_active=True)
         .values_list("pk", flat=True)
         .first()
     ) or 0
+
+
+def active(modality: str):
+    """The modality's active model, loaded once per process and version (0: the shipped one)."""
+    _one_thread_for_inference()
+    active_id = revision.kept(("model", modality), partial(_active_id, modality))
     with _lock:
         cached = _loaded.get(modality)
         if cached is None or cached[0] != active_id:
