@@ -45,9 +45,13 @@ format: $(INSTALLED)
 	$(BIN)/ruff format .
 	$(BIN)/ruff check --fix .
 
+# The suite runs on every core (two here, at most four: the real-time tests need a core each
+# to keep time) and names its slowest tests.
+PYTEST_ARGS ?= -n auto --maxprocesses=4 --durations=15
+
 test: lint chromium espeak-ng axe
 	$(BIN)/python manage.py makemigrations --check --dry-run
-	$(BIN)/pytest
+	$(BIN)/pytest $(PYTEST_ARGS)
 
 demo: $(INSTALLED)
 	$(BIN)/python manage.py demo
