@@ -19,7 +19,7 @@ from collections.abc import Callable, Hashable, Iterator
 from contextlib import contextmanager
 from typing import TypeVar
 
-from django.db import connection
+from django.db import connection, transaction
 from django.db.models.signals import post_delete, post_save
 
 from robot.models import (
@@ -93,17 +93,31 @@ def kept(key: Hashable, read: Callable[[], T]) -> T:
 def changed() -> None:
     """Note a change to the knowledge base, in the changing transaction: every process reads
     what it keeps again once the change is committed."""
-    _changing.open = connection.in_atomic_block
     KnowledgeRevision.objects.update_or_create(pk=REVISION_ROW, defaults={"token": uuid.uuid4()})
+    if connection.in_atomic_block:
+        # The change's transaction is open for as long as this waits to run on its commit:
+        # Django drops it on a rollback and runs it on the commit.
+        marker = _ChangeOpen()
+        transaction.on_commit(marker)
+        _changing.marker = marker
     with _lock:
         _kept.clear()
 
 
+class _ChangeOpen:
+    def __call__(self) -> None:
+        pass
+
+
 def _changing_here() -> bool:
     """Whether this thread changed the knowledge base in a transaction still open."""
-    if getattr(_changing, "open", False) and not connection.in_atomic_block:
-        _changing.open = False
-    return getattr(_changing, "open", False)
+    marker = getattr(_changing, "marker", None)
+    if marker is None:
+        return False
+    if any(waiting[1] is marker for waiting in connection.run_on_commit):
+        return True
+    _changing.marker = None
+    return False
 
 
 def _on_change(sender, **kwargs) -> None:

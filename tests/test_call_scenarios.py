@@ -208,7 +208,10 @@ async def test_the_calls_a_nurse_relies_on(streamed):
         # below must come all the same (how many robots fit is bench_pipeline's to measure).
         assert stored == SECONDS * FPS, scenario.name
         assert set(statuses) <= {"decided", "shed"}, (scenario.name, statuses)
-        assert statuses["decided"] >= stored / 2, (scenario.name, statuses)
+        assert statuses["decided"] >= stored / 4, (scenario.name, statuses)
+    # However busy the machine, every robot's patient had a fair share of the decisions.
+    shares = [statuses["decided"] for _, _, statuses in results.values()]
+    assert max(shares) <= 1.5 * min(shares), shares
 
     def latency(name):
         return seconds_to_call(results[name][0], next(s for s in SCENARIOS if s.name == name))

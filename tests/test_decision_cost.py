@@ -17,8 +17,10 @@ from tests.cognition import observe, stream
 pytestmark = pytest.mark.django_db(transaction=True)
 
 # Read the round's turn and frame, the revision, the observation's own state; write the
-# decision, the observation, the episode and the visit's memory; and the transaction itself.
-MOST_QUERIES_PER_DECISION = 11
+# decision, the observation, the episode and the visit's memory. The transaction's own
+# statements (BEGIN, savepoints, COMMIT) come beside them, as many on every backend's turn.
+MOST_QUERIES_PER_DECISION = 9
+TRANSACTION_CONTROL = ("BEGIN", "COMMIT", "SAVEPOINT", "RELEASE SAVEPOINT", "ROLLBACK")
 
 
 def queries_to_decide(visit, seconds: float) -> list[str]:
@@ -26,7 +28,8 @@ def queries_to_decide(visit, seconds: float) -> list[str]:
     with CaptureQueriesContext(connection) as asked:
         decision, waiting = pipeline.run(observation.pk)
     assert decision is not None and not waiting
-    return [query["sql"] for query in asked.captured_queries]
+    asked_sql = [query["sql"] for query in asked.captured_queries]
+    return [sql for sql in asked_sql if not sql.upper().startswith(TRANSACTION_CONTROL)]
 
 
 def test_a_decision_asks_the_same_few_questions_after_a_long_history(visit):
@@ -87,6 +90,35 @@ def test_a_change_rolled_back_is_never_kept(visit):
     assert decision.observation.status == Observation.Status.DECIDED
 
 
+def keeps_what_it_read(ward) -> bool:
+    """Whether decisions, each in a transaction of its own, keep the facts they read: a change
+    that bypasses the models' signals stays unseen."""
+    with transaction.atomic():
+        read = facts_for(ward)["call.on"]
+    KnowledgeFact.objects.filter(key="call.on", ward_id=ward).update(value=read + 0.05)
+    with transaction.atomic():
+        again = facts_for(ward)["call.on"]
+    KnowledgeFact.objects.filter(key="call.on", ward_id=ward).update(value=read)
+    return again == read
+
+
+def test_a_worker_that_changed_the_knowledge_keeps_it_again_once_that_change_ends(visit):
+    ward = visit.patient.ward_id
+    with transaction.atomic():
+        KnowledgeFact.objects.create(key="call.on", value=0.3, ward_id=ward)
+        # While its own change is open, nothing is kept...
+        assert facts_for(ward)["call.on"] == 0.3
+        KnowledgeFact.objects.filter(key="call.on", ward_id=ward).update(value=0.32)
+        assert facts_for(ward)["call.on"] == 0.32
+    # ...and once it is committed, the worker keeps what it reads as any other does.
+    assert keeps_what_it_read(ward)
+
+    with pytest.raises(Undone), transaction.atomic():
+        KnowledgeFact.objects.create(key="call.off", value=0.1, ward_id=ward)
+        raise Undone
+    assert keeps_what_it_read(ward)
+
+
 def test_without_the_revision_row_nothing_is_kept(visit):
     KnowledgeRevision.objects.all().delete()
     assert facts_for(None)["call.on"] == 0.40
@@ -99,9 +131,11 @@ def test_without_the_revision_row_nothing_is_kept(visit):
 def test_a_turn_whose_visit_moved_on_meanwhile_keeps_nothing_and_its_frame_waits(visit):
     pipeline.run(observe(visit, 0).pk)
     older, newer = observe(visit, 0.2), observe(visit, 0.4)
-    [turn] = claim.take_turns(1)
+    with transaction.atomic():
+        [turn] = claim.take_turns(1)
     assert turn.observation == older
-    # Another worker applies the newer frame meanwhile (on SQLite a turn takes no lock).
+    # Another worker applies the newer frame meanwhile (on SQLite a turn takes no lock; on
+    # PostgreSQL its lock lasts as long as the round's transaction, which ended here).
     pipeline.decide(newer.pk)
 
     assert pipeline._decide_in_turn(turn, None) is None
