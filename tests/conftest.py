@@ -12,6 +12,7 @@ from urllib.parse import urlsplit, urlunsplit
 import pytest
 import redis
 from celery.signals import task_postrun
+from django.conf import settings
 from django.contrib.auth import get_user_model
 from django.db import close_old_connections
 
@@ -25,7 +26,31 @@ from robot.models import Patient, Robot, Ward
 # one down (15, 14, ...), as it takes a PostgreSQL test database of its own.
 _XDIST_WORKER = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw") or 0)
 TEST_REDIS_DB = int(os.environ.get("RNA_TEST_REDIS_DB", "15")) - _XDIST_WORKER
+
 PASSWORD = "correct-horse-battery-staple"
+
+
+def _redis_of_this_test_process() -> None:
+    """Point the broker, the channel layer and the cache, and every server or worker a test
+    starts (they read REDIS_URL), at this process's own Redis database, so no two pytest-xdist
+    workers share a queue: one's worker would take the other's tasks."""
+    if not settings.REDIS_URL:
+        return
+    parts = urlsplit(settings.REDIS_URL)
+    url = urlunsplit((parts.scheme, parts.netloc, f"/{TEST_REDIS_DB}", "", ""))
+    if url == settings.REDIS_URL:
+        return
+    os.environ["REDIS_URL"] = settings.REDIS_URL = url
+    settings.CHANNEL_LAYERS = redis_channel_layers(url)
+    settings.CACHES = {
+        **settings.CACHES,
+        "default": {**settings.CACHES["default"], "LOCATION": url},
+    }
+    if not settings.TASKS_IN_PROCESS:
+        settings.CELERY_BROKER_URL = settings.CELERY_RESULT_BACKEND = url
+
+
+_redis_of_this_test_process()
 
 
 @pytest.fixture(autouse=True, scope="session")

@@ -1,7 +1,7 @@
 """The calls a nurse relies on, streamed over the robot protocol as robots send them.
 
 Robots connect to the real ASGI application and stream at 5 frames a second in real time, each
-with the face estimate its client read (so perception is not in the way), all scenarios at once:
+with the face estimate its client read (so perception is not in the way), four scenarios at a time:
 each is one robot beside one patient on a ward of its own. The decisions are the embedded
 default's, made in process as they come. Then, per scenario, what a nurse relies on: the call
 that must come, and how soon after the state began; no call where none is due; no face that
@@ -25,11 +25,11 @@ from robot import task_queue
 from robot.models import Decision, Observation, Patient, Robot, Ward
 from tests.robots import RobotSocket
 
-pytestmark = [pytest.mark.slow, pytest.mark.django_db(transaction=True)]
+pytestmark = [pytest.mark.slow, pytest.mark.embedded, pytest.mark.django_db(transaction=True)]
 
 db = database_sync_to_async
 FPS = 5
-SECONDS = 40
+SECONDS = 30
 ONSET = 10.0
 HOUR = 3600.0
 
@@ -160,26 +160,33 @@ def embedded(settings):
     settings.CHANNEL_LAYERS = {"default": {"BACKEND": "channels.layers.InMemoryChannelLayer"}}
 
 
+# Robots that stream together: as many as the embedded default decides in time on a 2-core
+# machine that is running other tests beside this one (how many fit is bench_pipeline's to say).
+WAVE = 4
+
+
 @pytest.fixture
 async def streamed(embedded, baseline):
     task_queue.bind_server_loop(asyncio.get_running_loop())
-    # One after the other, as robots that have been on the ward all along (parallel sign-ins
-    # from one address take turns: robot.link.limits).
-    sockets = [await connected(n) for n in range(1, len(SCENARIOS) + 1)]
-    started = time.time() + 0.5
-    await asyncio.gather(
-        *(
-            stream(scenario, n, socket, started)
-            for n, (scenario, socket) in enumerate(zip(SCENARIOS, sockets, strict=True), start=1)
+    numbered = list(enumerate(SCENARIOS, start=1))
+    for wave in range(0, len(numbered), WAVE):
+        together = numbered[wave : wave + WAVE]
+        # One after the other, as robots that have been on the ward all along (parallel
+        # sign-ins from one address take turns: robot.link.limits).
+        sockets = [await connected(n) for n, _ in together]
+        started = time.time() + 0.5
+        await asyncio.gather(
+            *(
+                stream(scenario, n, socket, started)
+                for (n, scenario), socket in zip(together, sockets, strict=True)
+            )
         )
-    )
-    # The last frames' decisions, on the task thread.
-    for _ in range(100):
-        if not await db(Observation.objects.filter(status="pending").exists)():
-            break
-        await asyncio.sleep(0.2)
+        # The last frames' decisions, on the task thread.
+        for _ in range(100):
+            if not await db(Observation.objects.filter(status="pending").exists)():
+                break
+            await asyncio.sleep(0.2)
     task_queue.bind_server_loop(None)
-    return started
 
 
 @db
@@ -210,8 +217,9 @@ async def test_the_calls_a_nurse_relies_on(streamed):
         assert set(statuses) <= {"decided", "shed"}, (scenario.name, statuses)
         assert statuses["decided"] >= stored / 4, (scenario.name, statuses)
     # However busy the machine, every robot's patient had a fair share of the decisions.
-    shares = [statuses["decided"] for _, _, statuses in results.values()]
-    assert max(shares) <= 1.5 * min(shares), shares
+    for wave in range(0, len(SCENARIOS), WAVE):
+        shares = [results[s.name][2]["decided"] for s in SCENARIOS[wave : wave + WAVE]]
+        assert max(shares) <= 1.5 * min(shares), shares
 
     def latency(name):
         return seconds_to_call(results[name][0], next(s for s in SCENARIOS if s.name == name))

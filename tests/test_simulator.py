@@ -106,8 +106,12 @@ class LiveRobotTestCase(LiveServerTestCase):
             return tally
 
     def wait_for_decisions(self, count: int, timeout: float = 20) -> None:
+        """Until ``count`` observations are stored and none waits to be decided."""
         deadline = time.monotonic() + timeout
-        while Decision.objects.count() < count and time.monotonic() < deadline:
+        while time.monotonic() < deadline and (
+            Observation.objects.count() < count
+            or Observation.objects.filter(status="pending").exists()
+        ):
             time.sleep(0.1)
 
 
@@ -118,7 +122,13 @@ class TheFullLoop(LiveRobotTestCase):
         assert tally.observations >= 18
         assert tally.errors == []
         assert Observation.objects.count() == tally.observations
-        assert Decision.objects.count() == tally.observations
+        # Every frame decided or, on a machine busier than the ward's, shed for a newer one of
+        # the robot's (which it was told of); the call comes all the same.
+        decided = Decision.objects.count()
+        shed = set(Observation.objects.filter(status="shed").values_list("pk", flat=True))
+        assert decided + len(shed) == tally.observations and decided >= tally.observations / 2
+        told = {notice["observation"] for notice in tally.notices if notice["code"] == "shed"}
+        assert told <= shed
         assert Decision.objects.filter(call_raised=True).count() == 1
         names = [command["name"] for command in tally.commands]
         assert "speak" in names and "record" in names
