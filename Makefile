@@ -49,9 +49,13 @@ format: $(INSTALLED)
 # to keep time) and names its slowest tests.
 PYTEST_ARGS ?= -n auto --maxprocesses=4 --durations=15
 
+# With DATABASE_URL set (CI: PostgreSQL and Redis), the tests marked `embedded` run once more on
+# the embedded default, SQLite with tasks in process, as `make demo` runs.
 test: lint chromium espeak-ng axe
 	$(BIN)/python manage.py makemigrations --check --dry-run
 	$(BIN)/pytest $(PYTEST_ARGS)
+	@if [ -n "$$DATABASE_URL" ]; then echo "The embedded default:"; \
+		env -u DATABASE_URL -u REDIS_URL $(BIN)/pytest $(PYTEST_ARGS) -m embedded; fi
 
 demo: $(INSTALLED)
 	$(BIN)/python manage.py demo

@@ -14,7 +14,7 @@ from robot.models import Decision, KnowledgeFact, KnowledgeRevision, Observation
 from tests.cognition import observe, stream
 
 # Each test commits (the worker's view of the knowledge base is what was committed).
-pytestmark = pytest.mark.django_db(transaction=True)
+pytestmark = [pytest.mark.django_db(transaction=True), pytest.mark.embedded]
 
 # Read the round's turn and frame, the revision, the observation's own state; write the
 # decision, the observation, the episode and the visit's memory. The transaction's own

@@ -20,7 +20,7 @@ from robot.models import (
 from tests.cognition import START, observe, stream
 from tests.robots import jpeg_of_a_face
 
-pytestmark = pytest.mark.django_db
+pytestmark = [pytest.mark.django_db, pytest.mark.embedded]
 
 
 @pytest.fixture(autouse=True)
@@ -175,3 +175,28 @@ def test_a_report_reads_the_same_before_and_after_the_raw_records_go(visit, sett
         before.smiles,
     )
     assert after.decisions > Decision.objects.count()
+
+
+def test_a_timeline_over_rolled_up_and_raw_history_draws_both_in_order_with_the_call(visit):
+    from dashboard.timeline import timeline
+
+    decisions = a_visit_with_distress(visit)
+    now = START + datetime.timedelta(seconds=170) + history.SETTLED_AFTER
+    history.roll_up(now=now)
+    rolled_until = HistoryMark.objects.get(name="rolled_up").at
+
+    points = timeline(visit.patient, hours=1, now=now)
+
+    summed = [p for p in points if p.get("summed")]
+    raw = [p for p in points if not p.get("summed")]
+    # The minutes rolled up are a point each; the frames after them, one point a frame.
+    assert [p["ts"] for p in summed] == [
+        (START + i * history.MINUTE).isoformat() for i in range(len(summed))
+    ]
+    assert summed and raw
+    assert len(raw) == sum(1 for d in decisions if d.ts >= rolled_until)
+    stamps = [datetime.datetime.fromisoformat(p["ts"]) for p in points]
+    assert stamps == sorted(stamps) and max(stamps[: len(summed)]) < rolled_until <= stamps[-1]
+    # The call made in a rolled-up minute is still marked, and its lowest valence kept.
+    calling = [p for p in summed if p["call_raised"]]
+    assert len(calling) == 1 and calling[0]["valence_min"] < -0.5

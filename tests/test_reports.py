@@ -197,3 +197,31 @@ def test_nobody_exports_another_wards_patient(client, nurse, baseline):
     assert client.get(reverse("dashboard-patient-fhir", args=[other.pk])).status_code == 404
     assert client.get(reverse("dashboard-patient-report", args=[other.pk])).status_code == 404
     assert _csv(client.get(reverse("dashboard-decisions-csv"), {"patient": other.pk})) == []
+
+
+def test_an_export_streams_from_its_first_line_a_row_at_a_time(
+    client, nurse, history, django_assert_max_num_queries
+):
+    client.force_login(nurse)
+    response = client.get(reverse("dashboard-decisions-csv"), PERIOD)
+    assert response.streaming
+    chunks = iter(response.streaming_content)
+    # The browser has the header before a single decision is read...
+    with django_assert_max_num_queries(0):
+        header = next(chunks).decode()
+    assert header.startswith("decision,ts,")
+    # ...then each decision as it is read, not the whole file at the end.
+    rows = [chunk.decode() for chunk in chunks]
+    assert len(rows) == Decision.objects.filter(patient=history).count() > 1
+    assert all(row.count("\n") == 1 for row in rows)
+
+
+def test_the_fhir_bundle_streams_its_envelope_first_then_an_entry_at_a_time(client, nurse, history):
+    client.force_login(nurse)
+    response = client.get(reverse("dashboard-patient-fhir", args=[history.pk]), PERIOD)
+    assert response.streaming
+    chunks = [chunk.decode() for chunk in response.streaming_content]
+    assert chunks[0].startswith('{"resourceType": "Bundle"') and chunks[0].endswith("[")
+    assert chunks[-1] == "]}"
+    entries = chunks[1:-1]
+    assert len(entries) == len(json.loads("".join(chunks))["entry"]) > 2

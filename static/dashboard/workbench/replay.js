@@ -16,6 +16,8 @@ function show(result) {
     row("Nurse calls: recorded → with the draft", `${calls.recorded} → ${calls.replayed}`),
     row("Calls added / removed / moved / kept", `${calls.added.length} / ${calls.removed.length} / ${calls.moved.length} / ${calls.kept.length}`),
     row("Smiling: recorded → with the draft", `${result.smiling.recorded} → ${result.smiling.replayed}`),
+    // Per-frame records older than the retention window are gone: that part was not replayed.
+    ...(result.beyond_retention ? [row("Not replayed (older than the frames kept)", `${when(result.beyond_retention.from)} to ${when(result.beyond_retention.to)}`)] : []),
   );
   const items = [
     ...calls.added.map((c) => `added: a call at ${when(c.at)}`),
