@@ -22,6 +22,7 @@ import websockets
 from asgiref.sync import async_to_sync
 from channels.layers import get_channel_layer
 from django.db import connection, transaction
+from django.db.models import Count
 from django.utils import timezone
 
 from dashboard.models import Alert
@@ -416,6 +417,51 @@ def test_after_a_redis_restart_robots_and_dashboards_reconnect_and_nothing_recor
     assert counts["commands_not_delivered"] == 0
     alert = Alert.objects.get()
     assert alert.calls == counts["calls_raised"] >= 2
+
+
+# Four robots at 5 frames a second of real JPEG frames: two to three times what one perception
+# worker reads on a 2-core machine (measured: 6 to 10 frames a second).
+OVERLOAD_ROBOTS = 4
+OVERLOAD_FPS = 5
+
+
+@pytest.mark.slow
+def test_at_twice_the_workers_capacity_every_patient_gets_a_fair_share_and_is_called_in_time(
+    redis_url, tmp_path
+):
+    stack = bench_pipeline.start_stack(tmp_path, database_url_for_workers(), redis_url, 1)
+    try:
+        ward_id, fleet, cookie = bench_pipeline.prepare_ward(OVERLOAD_ROBOTS)
+        # One robot first, unmeasured: the worker loads its models.
+        bench_pipeline.run_once(stack, ward_id, fleet[:1], cookie, fps=5, seconds=4)
+        # Every robot's patient is distressed from its first frame for 8 s (bench_pipeline).
+        raw = bench_pipeline.run_once(
+            stack, ward_id, fleet, cookie, fps=OVERLOAD_FPS, seconds=8, drain_s=60
+        )
+        alive = {role: process.poll() is None for role, process in stack.processes.items()}
+    finally:
+        stack.stop()
+
+    assert all(alive.values()), alive
+    decided, shed, call_after_s = {}, 0, {}
+    for robot in fleet:
+        frames = Observation.objects.filter(robot_id=robot.robot_id, received_at__gte=raw.started)
+        statuses = dict(frames.values_list("status").annotate(n=Count("pk")))
+        assert set(statuses) <= {"decided", "shed"}, (robot.serial, statuses)
+        decided[robot.serial] = statuses.get("decided", 0)
+        shed += statuses.get("shed", 0)
+        first = frames.order_by("ts").values_list("ts", flat=True).first()
+        call = (
+            Decision.objects.filter(observation__in=frames, call_raised=True)
+            .order_by("ts")
+            .values_list("ts", flat=True)
+            .first()
+        )
+        call_after_s[robot.serial] = None if call is None else (call - first).total_seconds()
+    assert shed > 0, "the workers kept up: the drill did not overload them"
+    # Each robot's patient had a fair share of the workers, and each was called within 5 s.
+    assert max(decided.values()) <= 1.5 * min(decided.values()), decided
+    assert all(s is not None and s <= 5.0 for s in call_after_s.values()), call_after_s
 
 
 class Link:
