@@ -12,7 +12,11 @@ from celery import Celery
 from django.conf import settings
 from kombu import Queue
 
+from rna_site import broker_fault
+
 os.environ.setdefault("DJANGO_SETTINGS_MODULE", "rna_site.settings")
+# Workers survive a broker restart (rna_site/broker_fault.py).
+broker_fault.guard()
 
 QUEUES = ("perception", "default")
 TASK_ROUTES = {"robot.perception.*": {"queue": "perception"}}

@@ -381,7 +381,9 @@ def test_a_redis_restart_while_escalations_wait_loses_none_and_every_worker_keep
 def test_after_a_redis_restart_robots_and_dashboards_reconnect_and_nothing_recorded_is_lost(
     private_redis, tmp_path
 ):
-    stack = bench_pipeline.start_stack(tmp_path, database_url_for_workers(), private_redis.url, 1)
+    # Two pool processes, as RNA's perception workers run: one reads a frame while the other
+    # is free when the broker goes.
+    stack = bench_pipeline.start_stack(tmp_path, database_url_for_workers(), private_redis.url, 2)
     try:
         ward_id, fleet, cookie = bench_pipeline.prepare_ward(1)
         restarted = {}
@@ -397,8 +399,11 @@ def test_after_a_redis_restart_robots_and_dashboards_reconnect_and_nothing_recor
         # Distressed for 8 s (a call), happy for 12 s, distressed again (a call after the restart).
         raw = bench_pipeline.run_once(stack, ward_id, fleet, cookie, fps=5, seconds=28, drain_s=60)
         restarter.join()
+        alive = {role: process.poll() is None for role, process in stack.processes.items()}
     finally:
         stack.stop()
+    # Every worker, beat and the server came through the restart.
+    assert all(alive.values()), alive
     report = bench_pipeline.analyse(raw, fleet)
     counts = report["counts"]
     after = [(at, m["kind"]) for at, m in raw.ward_messages if at > restarted["at"]]
