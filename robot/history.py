@@ -72,10 +72,19 @@ def extend_episode(memory: VisitState, decision: Decision) -> Episode:
     """Inside the decision's transaction: extend the visit's episode with the decision, or begin
     a new one when the state changed (or after a pause); the episode, also set as the memory's
     (which the caller saves)."""
+    episode = next_episode(memory.episode, decision)
+    episode.save()
+    # The caller writes the visit's memory, its episode with it.
+    memory.episode = episode
+    return episode
+
+
+def next_episode(episode: Episode | None, decision: Decision) -> Episode:
+    """``episode`` extended with the decision, or a new one when the state changed (or after a
+    pause); not saved (a history written in bulk saves its episodes together)."""
     mood, actions, expression = episode_state(decision)
     valence = decision.perception.get("valence")
     calling = [r["rule"] for r in decision.reasons.get("call", [])]
-    episode = memory.episode
     continues = (
         episode is not None
         and (episode.mood, sorted(episode.actions), episode.expression)
@@ -110,9 +119,6 @@ def extend_episode(memory: VisitState, decision: Decision) -> Episode:
     episode.calls += int(decision.call_raised)
     for rule in calling:
         episode.reasons[str(rule)] = episode.reasons.get(str(rule), 0) + 1
-    episode.save()
-    # The caller writes the visit's memory, its episode with it.
-    memory.episode = episode
     return episode
 
 
@@ -131,7 +137,7 @@ def _set_mark(name: str, at: datetime.datetime) -> None:
     HistoryMark.objects.update_or_create(name=name, defaults={"at": at})
 
 
-class _Minute:
+class MinuteSums:
     """The running sums of one patient's minute."""
 
     def __init__(self):
@@ -209,7 +215,7 @@ class _Minute:
 def roll_up_minutes(start: datetime.datetime, end: datetime.datetime) -> int:
     """Roll up every patient's minutes in [start, end) from their decisions, replacing what was
     rolled up before; how many minutes were written."""
-    minutes: dict[tuple[int, datetime.datetime], _Minute] = defaultdict(_Minute)
+    minutes: dict[tuple[int, datetime.datetime], MinuteSums] = defaultdict(MinuteSums)
     decisions = (
         Decision.objects.filter(ts__gte=start, ts__lt=end)
         .order_by("ts")
