@@ -49,22 +49,27 @@ def retained_from() -> datetime.datetime:
 
 def episode_decisions(episode: Episode) -> list[Decision]:
     """The episode's decisions that are still kept, thinned to at most ``MOST_DECISIONS``: each
-    slice's frame of lowest valence and every change (a call, a recording, a smile)."""
-    decisions = list(
+    slice's frame of lowest valence and every change (a call, a recording, a smile).
+
+    The thinning reads only each frame's time, changes and valence; the few decisions shown
+    are then read whole (an hour's episode is 18,000 frames, each with its full trace)."""
+    frames = list(
         Decision.objects.filter(
             visit_id=episode.visit_id, ts__gte=episode.started_at, ts__lte=episode.ended_at
         )
-        .select_related("observation")
-        .order_by("ts")[:MOST_DECISIONS_READ]
+        .order_by("ts")
+        .values_list("pk", "changes", "perception__valence")[:MOST_DECISIONS_READ]
     )
-    if len(decisions) <= MOST_DECISIONS:
-        return decisions
-    size = -(-len(decisions) // (MOST_DECISIONS // 2))
-    kept = []
-    for at in range(0, len(decisions), size):
-        chunk = decisions[at : at + size]
-        chosen = {d.pk: d for d in chunk if d.changes}
-        lowest = min(chunk, key=lambda d: d.perception.get("valence") or 0.0)
-        chosen.setdefault(lowest.pk, lowest)
-        kept += sorted(chosen.values(), key=lambda d: d.ts)
-    return kept
+    if len(frames) <= MOST_DECISIONS:
+        chosen = [pk for pk, _, _ in frames]
+    else:
+        size = -(-len(frames) // (MOST_DECISIONS // 2))
+        chosen = []
+        for at in range(0, len(frames), size):
+            chunk = frames[at : at + size]
+            kept = {pk for pk, changes, _ in chunk if changes}
+            kept.add(min(chunk, key=lambda frame: frame[2] or 0.0)[0])
+            chosen += kept
+    return list(
+        Decision.objects.filter(pk__in=chosen).select_related("observation").order_by("ts", "pk")
+    )

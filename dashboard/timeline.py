@@ -29,6 +29,19 @@ MAX_POINTS = 2_000
 MOST_RAW_ROWS = 6_000
 # Longer windows than this are summed up by the hour.
 MINUTE_POINTS_UP_TO = datetime.timedelta(minutes=MAX_POINTS)
+# The fields of a decision and its observation that its point (decision_summary) reads.
+SUMMARY_FIELDS = (
+    "ts",
+    "patient",
+    "robot",
+    "perception",
+    "appraisal",
+    "actions",
+    "expression",
+    "call_raised",
+    "changes",
+    "observation__emotions",
+)
 # A click on the timeline shows the frame recorded nearest that moment, if one is this close.
 NEAREST_FRAME_S = 5.0
 
@@ -47,6 +60,8 @@ def _raw_points(patient, start: datetime.datetime, end: datetime.datetime) -> li
     decisions = list(
         Decision.objects.filter(patient=patient, ts__gte=start, ts__lte=end)
         .select_related("observation")
+        # What a point shows: the trace's other fields are most of a decision's bytes.
+        .only(*SUMMARY_FIELDS)
         .order_by("-ts")[:MOST_RAW_ROWS]
     )[::-1]
     if len(decisions) <= MAX_POINTS:
