@@ -20,17 +20,18 @@ patients a ward), one visit after another.
 """
 
 import datetime
+import json
 import math
 import random
 import time
 from collections import Counter, defaultdict
 from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass, field
+from functools import cached_property
 
 from django.conf import settings
 from django.contrib.auth import get_user_model
-from django.db import transaction
+from django.db import connection, models, transaction
 from django.utils import timezone
 
 from dashboard.alerts import HIGH_PRIORITY_RULES_AT
@@ -108,7 +109,7 @@ class SeedReport:
 # ------------------------------------------------------------------------------- templates
 
 
-@dataclass(frozen=True)
+@dataclass
 class Frame:
     """One decided frame of a template visit, its time as an offset from the visit's start."""
 
@@ -121,6 +122,21 @@ class Frame:
     def kept(self) -> bool:
         """Whether the purge keeps it: behaviour changed, or a call started."""
         return bool(self.record["changes"]) or self.record["call_raised"]
+
+    @cached_property
+    def observation_values(self) -> dict:
+        return {
+            name: dumped(value) if isinstance(value, dict | list) else value
+            for name, value in self.reading.items()
+        }
+
+    @cached_property
+    def decision_values(self) -> dict:
+        values = {
+            name: dumped(value) if isinstance(value, dict | list) else value
+            for name, value in self.record.items()
+        }
+        return values | {"timings_ms": dumped(self.timings)}
 
 
 @dataclass
@@ -264,17 +280,72 @@ def plan(options: SeedOptions, robots, patients, end: datetime.datetime) -> list
 # ---------------------------------------------------------------------------------- writing
 
 
-@contextmanager
-def own_times():
-    """The seeded rows' receive and decision times are the frames' own, not the seeding's."""
-    fields = [Observation._meta.get_field("received_at"), Decision._meta.get_field("decided_at")]
-    for each in fields:
-        each.auto_now_add = False
-    try:
-        yield
-    finally:
-        for each in fields:
-            each.auto_now_add = True
+class Dumped(str):
+    """A JSON field's value already written as its text (a template's frame, written again in
+    every visit of the template, is encoded once)."""
+
+
+def dumped(value) -> Dumped:
+    return Dumped(json.dumps(value))
+
+
+class Table:
+    """Rows written straight into one model's table, each column as Django writes it (its
+    ``get_db_prep_save``; JSON as ``json.dumps`` text), with ids taken from the table's own
+    sequence: PostgreSQL's COPY, SQLite's executemany. Observations and decisions are most of
+    a month's rows; through ``bulk_create`` they would take most of the seeding's time."""
+
+    def __init__(self, model):
+        self.model = model
+        self.fields = list(model._meta.concrete_fields)
+        self.defaults = {f.attname: f.get_default() for f in self.fields}
+        self.table = connection.ops.quote_name(model._meta.db_table)
+        self.columns = ", ".join(connection.ops.quote_name(f.column) for f in self.fields)
+
+    def row(self, values: dict) -> tuple:
+        merged = self.defaults | values
+        row = []
+        for f in self.fields:
+            value = merged[f.attname]
+            if isinstance(f, models.JSONField):
+                value = value if isinstance(value, Dumped) or value is None else dumped(value)
+                row.append(str(value) if value is not None else None)
+            else:
+                row.append(f.get_db_prep_save(value, connection))
+        return tuple(row)
+
+    def ids(self, count: int) -> list[int]:
+        """``count`` new ids: drawn from PostgreSQL's sequence; on SQLite, after the largest
+        (one writer: the seeding holds the database's write lock)."""
+        if not count:
+            return []
+        with connection.cursor() as cursor:
+            if connection.vendor == "postgresql":
+                cursor.execute(
+                    "SELECT nextval(pg_get_serial_sequence(%s, 'id')) FROM generate_series(1, %s)",
+                    [self.model._meta.db_table, count],
+                )
+                return [pk for (pk,) in cursor.fetchall()]
+            cursor.execute(f"SELECT COALESCE(MAX(id), 0) FROM {self.table}")
+            largest = cursor.fetchone()[0]
+        return list(range(largest + 1, largest + 1 + count))
+
+    def insert(self, rows: list[tuple]) -> None:
+        if not rows:
+            return
+        with connection.cursor() as cursor:
+            if connection.vendor == "postgresql":
+                sql = f"COPY {self.table} ({self.columns}) FROM STDIN"
+                with cursor.cursor.copy(sql) as copy:
+                    for row in rows:
+                        copy.write_row(row)
+                return
+            marks = ", ".join(["%s"] * len(self.fields))
+            for at in range(0, len(rows), BATCH):
+                cursor.executemany(
+                    f"INSERT INTO {self.table} ({self.columns}) VALUES ({marks})",
+                    rows[at : at + BATCH],
+                )
 
 
 class Seeder:
@@ -312,15 +383,15 @@ class Seeder:
         self.rule_base_id = active_rule_base().version_id
         self.profiles = {p.pk: WeightProfile.for_patient(p) for p in patients}
         planned = plan(self.options, robots, patients, self.end)
-        with own_times():
-            for visit in planned:
-                with transaction.atomic():
-                    self.write_visit(visit)
+        self.observations, self.decisions = Table(Observation), Table(Decision)
+        for visit in planned:
             with transaction.atomic():
-                self.write_alerts()
-                self.write_surveys(planned)
-                self.set_marks()
-                Robot.objects.filter(pk__in=[r.pk for r in robots]).update(last_seen=self.end)
+                self.write_visit(visit)
+        with transaction.atomic():
+            self.write_alerts()
+            self.write_surveys(planned)
+            self.set_marks()
+            Robot.objects.filter(pk__in=[r.pk for r in robots]).update(last_seen=self.end)
         self.report.seconds = time.perf_counter() - started
         self.report.raw_from = self.raw_from
         if planned:
@@ -398,30 +469,62 @@ class Seeder:
             for index, frame in enumerate(frames)
             if frame.kept or planned.start + frame.offset >= self.raw_from
         ]
-        observations = [self.observation(visit, planned, frames[i], i) for i in written]
-        Observation.objects.bulk_create(observations, batch_size=BATCH)
         profile = self.profiles[planned.patient.pk]
-        decisions = [
-            Decision(
-                observation_id=observation.pk,
-                visit_id=visit.pk,
-                patient_id=planned.patient.pk,
-                robot_id=planned.robot.pk,
-                ts=observation.ts,
-                decided_at=observation.received_at + datetime.timedelta(milliseconds=12),
-                **frames[i].record,
-                rule_base_id=self.rule_base_id,
-                weight_profile_id=profile.pk,
-                weight_revision=profile.revision,
-                timings_ms=frames[i].timings,
+        observation_ids = self.observations.ids(len(written))
+        decision_ids = self.decisions.ids(len(written))
+        observations, decisions = [], []
+        for index, observation_id, decision_id in zip(
+            written, observation_ids, decision_ids, strict=True
+        ):
+            frame = frames[index]
+            ts = planned.start + frame.offset
+            received = ts + datetime.timedelta(milliseconds=30)
+            observations.append(
+                self.observations.row(
+                    {
+                        "id": observation_id,
+                        "robot_id": planned.robot.pk,
+                        "visit_id": visit.pk,
+                        "seq": index + 1,
+                        "message_id": f"{visit.pk}-{index + 1}",
+                        "ts": ts,
+                        "robot_ts": ts,
+                        "received_at": received,
+                        "status": Observation.Status.DECIDED,
+                        **frame.observation_values,
+                    }
+                )
             )
-            for observation, i in zip(observations, written, strict=True)
-        ]
-        Decision.objects.bulk_create(decisions, batch_size=BATCH)
-        decision_at = dict(zip(written, decisions, strict=True))
-        for index, decision in decision_at.items():
-            if decision.call_raised:
-                self.calls.append((planned, decision, (planned.template, len(frames)), index))
+            decisions.append(
+                self.decisions.row(
+                    {
+                        "id": decision_id,
+                        "observation_id": observation_id,
+                        "visit_id": visit.pk,
+                        "patient_id": planned.patient.pk,
+                        "robot_id": planned.robot.pk,
+                        "ts": ts,
+                        "decided_at": received + datetime.timedelta(milliseconds=12),
+                        "rule_base_id": self.rule_base_id,
+                        "weight_profile_id": profile.pk,
+                        "weight_revision": profile.revision,
+                        **frame.decision_values,
+                    }
+                )
+            )
+            if frame.record["call_raised"]:
+                call = Decision(
+                    pk=decision_id,
+                    visit_id=visit.pk,
+                    patient_id=planned.patient.pk,
+                    ts=ts,
+                    rule_base_id=self.rule_base_id,
+                    **frame.record,
+                )
+                self.calls.append((planned, call, (planned.template, len(frames)), index))
+        self.observations.insert(observations)
+        self.decisions.insert(decisions)
+        decision_at = dict(zip(written, decision_ids, strict=True))
         episodes = []
         for episode, first in shape.episodes:
             copy = Episode(
@@ -435,8 +538,7 @@ class Seeder:
             copy.visit_id, copy.patient_id = visit.pk, planned.patient.pk
             copy.started_at += shift
             copy.ended_at += shift
-            first_decision = decision_at.get(first)
-            copy.first_decision_id = first_decision.pk if first_decision else None
+            copy.first_decision_id = decision_at.get(first)
             episodes.append(copy)
         Episode.objects.bulk_create(episodes, batch_size=BATCH)
         minute = planned.start.replace(second=0, microsecond=0)
@@ -458,20 +560,6 @@ class Seeder:
             minute_rollup=len(rollups),
         )
         self.report.frames += len(frames)
-
-    def observation(self, visit, planned: PlannedVisit, frame: Frame, index: int) -> Observation:
-        ts = planned.start + frame.offset
-        return Observation(
-            robot_id=planned.robot.pk,
-            visit_id=visit.pk,
-            seq=index + 1,
-            message_id=f"{visit.pk}-{index + 1}",
-            ts=ts,
-            robot_ts=ts,
-            received_at=ts + datetime.timedelta(milliseconds=30),
-            status=Observation.Status.DECIDED,
-            **frame.reading,
-        )
 
     # Alerts, surveys, marks ------------------------------------------------------------------
 
