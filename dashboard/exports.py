@@ -106,8 +106,30 @@ def write_csv(out, lines: Iterable[str]) -> None:
         out.write(line)
 
 
+# What a decision's row shows: the trace's other fields are most of a decision's bytes, and a
+# month's export reads hundreds of thousands of decisions.
+DECISION_EXPORT_FIELDS = (
+    "ts",
+    "perception",
+    "appraisal",
+    "actions",
+    "expression",
+    "call_raised",
+    "rule_base",
+    "patient__ward__name",
+    "patient__hospital_id",
+    "patient__full_name",
+    "patient__room",
+    "robot__name",
+)
+
+
 def decision_rows(decisions) -> Iterator[str]:
-    rows = decisions.select_related("patient__ward", "robot").order_by("ts", "pk")
+    rows = (
+        decisions.select_related("patient__ward", "robot")
+        .only(*DECISION_EXPORT_FIELDS)
+        .order_by("ts", "pk")
+    )
 
     def values():
         for decision in rows.iterator(chunk_size=2000):
