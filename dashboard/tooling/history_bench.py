@@ -152,38 +152,36 @@ class Measured:
         return self.status == 200 and fast and self.peak_mb < TARGET_EXPORT_MB
 
 
-def _read(response, first_only: bool) -> tuple[float, int]:
-    """Read the response as a browser does: the time to its first chunk, and its bytes."""
-    started = time.perf_counter()
-    first = None
-    size = 0
-    if response.streaming:
-        for chunk in response.streaming_content:
-            if first is None:
-                first = time.perf_counter() - started
-                if first_only:
-                    size += len(chunk)
-                    break
-            size += len(chunk)
-        response.close()
-    else:
-        size = len(response.content)
-        first = 0.0
-    return (first or 0.0), size
+@dataclass
+class Read:
+    first_ms: float
+    whole_ms: float
+    bytes: int
+    lines: int
+    status: int
+    complete: bool = True
 
 
-def _timed(client: Client, url: str, first_only: bool = False) -> tuple[float, float, int, int]:
-    """(ms to the first byte, ms to the last, bytes, status) of one GET."""
+def _get(client: Client, url: str, first_only: bool = False, limit_s: float | None = None):
+    """One GET read as a browser reads it: the time to its first chunk and to its last, its
+    bytes and lines; reading stops after the first chunk, or after ``limit_s``, if asked."""
     started = time.perf_counter()
     response = client.get(url)
-    opened = time.perf_counter() - started
-    first, size = _read(response, first_only)
-    return (
-        (opened + first) * 1000,
-        (time.perf_counter() - started) * 1000,
-        size,
-        response.status_code,
-    )
+    first = None
+    size = lines = 0
+    complete = True
+    chunks = response.streaming_content if response.streaming else [response.content]
+    for chunk in chunks:
+        if first is None:
+            first = time.perf_counter() - started
+        size += len(chunk)
+        lines += chunk.count(b"\n")
+        if first_only or (limit_s is not None and time.perf_counter() - started > limit_s):
+            complete = False
+            break
+    response.close()
+    whole = time.perf_counter() - started
+    return Read((first or whole) * 1000, whole * 1000, size, lines, response.status_code, complete)
 
 
 def _peak_mb(call: Callable[[], object]) -> float:
@@ -196,28 +194,39 @@ def _peak_mb(call: Callable[[], object]) -> float:
 
 
 def measure_page(client: Client, name: str, url: str, runs: int) -> Measured:
-    _timed(client, url)  # warm: templates compiled, the rule base read
-    times = [_timed(client, url) for _ in range(runs)]
-    peak = _peak_mb(lambda: _timed(client, url))
-    ms = statistics.median(t[1] for t in times)
-    return Measured(name, ms, peak, times[-1][3], detail=f"{times[-1][2] / 1024:,.0f} KiB")
+    _get(client, url)  # warm: templates compiled, the rule base read
+    reads = [_get(client, url) for _ in range(runs)]
+    peak = _peak_mb(lambda: _get(client, url))
+    ms = statistics.median(read.whole_ms for read in reads)
+    return Measured(name, ms, peak, reads[-1].status, detail=f"{reads[-1].bytes / 1024:,.0f} KiB")
+
+
+# The traced run of a long export stops here: its memory has long reached its steady state.
+TRACED_EXPORT_S = 20.0
 
 
 def measure_export(client: Client, name: str, url: str, runs: int, unit: str) -> Measured:
-    """The first byte (median of ``runs``), then one whole run, then one traced for memory."""
-    firsts = [_timed(client, url, first_only=True)[0] for _ in range(runs)]
-    _, whole_ms, size, status = _timed(client, url)
-    peak = _peak_mb(lambda: _timed(client, url))
-    seconds = whole_ms / 1000
-    rate = f"{size / MB / seconds:,.1f} MB/s" if seconds else ""
+    """The first byte (median of ``runs``), one whole run timed, then one traced for memory."""
+    firsts = [_get(client, url, first_only=True).first_ms for _ in range(runs)]
+    whole = _get(client, url)
+    traced: list[Read] = []
+    peak = _peak_mb(lambda: traced.append(_get(client, url, limit_s=TRACED_EXPORT_S)))
+    seconds = whole.whole_ms / 1000
+    rows = max(0, whole.lines - 1) if unit == "CSV" else whole.lines
+    rate = f"{whole.bytes / MB / seconds:,.1f} MB/s" if seconds else ""
+    if unit != "JSON" and seconds:
+        rate += f", {rows / seconds:,.0f} rows/s"
+    note = "" if traced[0].complete else f"; memory over its first {TRACED_EXPORT_S:g} s"
     return Measured(
         name,
-        whole_ms,
+        whole.whole_ms,
         peak,
-        status,
-        detail=f"{size / MB:,.1f} MB {unit}, {rate}",
+        whole.status,
+        detail=f"{whole.bytes / MB:,.1f} MB {unit}"
+        + (f", {rows:,} rows" if unit != "JSON" else "")
+        + f", {rate}{note}",
         first_byte_ms=statistics.median(firsts),
-        bytes=size,
+        bytes=whole.bytes,
         seconds=seconds,
     )
 
