@@ -155,15 +155,11 @@ def replay(
         outcome, state = step.decide(
             recorded.percept(), state, knowledge_of[recorded.ward], Weights(**recorded.weights)
         )
-        record = outcome.record()
         yield {
             "observation": recorded.observation,
             "visit": visit_id,
             "ts": recorded.ts,
-            "appraisal": record["appraisal"],
-            "actions": record["actions"],
-            "expression": record["expression"],
-            "call_raised": record["call_raised"],
+            **outcome.behaviour(),
         }
         if progress and count % PROGRESS_EVERY == 0:
             progress(count)

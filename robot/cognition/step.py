@@ -121,11 +121,19 @@ class Outcome:
             "reasons": compact(self.reasons),
             "proposals": compact(self.proposals),
             "weights": self.weights,
-            "appraisal": compact(self.appraisal),
             "affect": compact({k: v for k, v in self.affect.items() if k != "levels"}),
+            "changes": self.changes,
+            **self.behaviour(),
+        }
+
+    def behaviour(self) -> dict:
+        """What the robot does, as ``record`` stores it: C for each behaviour, the actions,
+        the expression, whether a call started. Replay compares only these, so a day's replay
+        does not write out the rest of each of its 200,000 traces."""
+        return {
+            "appraisal": compact(self.appraisal),
             "actions": self.actions,
             "expression": self.expression,
-            "changes": self.changes,
             "call_raised": self.call_raised,
         }
 
