@@ -162,21 +162,35 @@ class Read:
     complete: bool = True
 
 
-def _get(client: Client, url: str, first_only: bool = False, limit_s: float | None = None):
-    """One GET read as a browser reads it: the time to its first chunk and to its last, its
-    bytes and lines; reading stops after the first chunk, or after ``limit_s``, if asked."""
+def _first_row(unit: str, lines: int, chunks: int) -> bool:
+    """Whether an export has sent its first row: a CSV's line after its header, an NDJSON's
+    first line, a Bundle's first entry (the chunk after its envelope)."""
+    if unit == "CSV":
+        return lines >= 2
+    if unit == "NDJSON":
+        return lines >= 1
+    return chunks >= 2
+
+
+def _get(client: Client, url: str, first_row: str | None = None, limit_s: float | None = None):
+    """One GET read as a browser reads it: the time to its first row (``first_row``: the
+    export's kind; else its first chunk) and to its last, its bytes and lines; reading stops
+    at the first row, or after ``limit_s``, if asked."""
     started = time.perf_counter()
     response = client.get(url)
     first = None
     size = lines = 0
     complete = True
     chunks = response.streaming_content if response.streaming else [response.content]
-    for chunk in chunks:
-        if first is None:
-            first = time.perf_counter() - started
+    for count, chunk in enumerate(chunks, start=1):
         size += len(chunk)
         lines += chunk.count(b"\n")
-        if first_only or (limit_s is not None and time.perf_counter() - started > limit_s):
+        if first is None and (first_row is None or _first_row(first_row, lines, count)):
+            first = time.perf_counter() - started
+            if first_row is not None:
+                complete = False
+                break
+        if limit_s is not None and time.perf_counter() - started > limit_s:
             complete = False
             break
     response.close()
@@ -206,8 +220,8 @@ TRACED_EXPORT_S = 20.0
 
 
 def measure_export(client: Client, name: str, url: str, runs: int, unit: str) -> Measured:
-    """The first byte (median of ``runs``), one whole run timed, then one traced for memory."""
-    firsts = [_get(client, url, first_only=True).first_ms for _ in range(runs)]
+    """The first row (median of ``runs``), one whole run timed, then one traced for memory."""
+    firsts = [_get(client, url, first_row=unit).first_ms for _ in range(runs)]
     whole = _get(client, url)
     traced: list[Read] = []
     peak = _peak_mb(lambda: traced.append(_get(client, url, limit_s=TRACED_EXPORT_S)))
@@ -461,7 +475,7 @@ def storage_lines(found: Storage) -> list[str]:
 
 def page_lines(measured: list[Measured]) -> list[str]:
     lines = [
-        f"  {'page / export':<34}{'first byte':>11}{'whole':>10}{'peak MB':>9}  {'':4}  detail",
+        f"  {'page / export':<34}{'first row':>11}{'whole':>10}{'peak MB':>9}  {'':4}  detail",
     ]
     for m in measured:
         first = f"{m.first_byte_ms:,.0f} ms" if m.first_byte_ms is not None else ""

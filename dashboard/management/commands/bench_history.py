@@ -46,8 +46,8 @@ class Command(BaseCommand):
             out.write("")
             out.write(
                 f"Pages and exports for {patient.full_name} (median of {options['runs']} runs; "
-                f"target: under {history_bench.TARGET_MS:g} ms to the first byte, under "
-                f"{history_bench.TARGET_EXPORT_MB:g} MB peak)"
+                f"target: under {history_bench.TARGET_MS:g} ms to the page or to an export's "
+                f"first row, under {history_bench.TARGET_EXPORT_MB:g} MB peak)"
             )
             measured = history_bench.pages(patient, nurse, runs=options["runs"])
             for line in history_bench.page_lines(measured):
