@@ -12,6 +12,7 @@ not per frame: that is what a clinician reads, and what history keeps for good.
 """
 
 import csv
+import datetime
 import json
 import uuid
 from collections.abc import Iterable, Iterator
@@ -124,15 +125,28 @@ DECISION_EXPORT_FIELDS = (
 )
 
 
+# A month's decisions are read a slice of time at a time: each query sorts at most a slice's
+# decisions (no index gives a ward's decisions in time order), so the first rows come at once
+# whatever the period's length.
+EXPORT_SLICE = datetime.timedelta(minutes=15)
+
+
+def in_time_order(decisions, chunk: int = 2000) -> Iterator:
+    """The decisions in time order (ties by id), one slice of ``EXPORT_SLICE`` a query."""
+    times = decisions.values_list("ts", flat=True)
+    first, last = times.order_by("ts").first(), times.order_by("-ts").first()
+    at = first
+    while at is not None and at <= last:
+        window = decisions.filter(ts__gte=at, ts__lt=at + EXPORT_SLICE).order_by("ts", "pk")
+        yield from window.iterator(chunk_size=chunk)
+        at += EXPORT_SLICE
+
+
 def decision_rows(decisions) -> Iterator[str]:
-    rows = (
-        decisions.select_related("patient__ward", "robot")
-        .only(*DECISION_EXPORT_FIELDS)
-        .order_by("ts", "pk")
-    )
+    rows = decisions.select_related("patient__ward", "robot").only(*DECISION_EXPORT_FIELDS)
 
     def values():
-        for decision in rows.iterator(chunk_size=2000):
+        for decision in in_time_order(rows):
             patient, valence = decision.patient, decision.perception.get("valence")
             yield [
                 decision.pk,
