@@ -392,6 +392,10 @@ class Seeder:
             self.write_surveys(planned)
             self.set_marks()
             Robot.objects.filter(pk__in=[r.pk for r in robots]).update(last_seen=self.end)
+        if connection.vendor == "postgresql":
+            # What autovacuum does after a large load, before the pages are measured.
+            with connection.cursor() as cursor:
+                cursor.execute("ANALYZE")
         self.report.seconds = time.perf_counter() - started
         self.report.raw_from = self.raw_from
         if planned:
