@@ -110,3 +110,11 @@ def test_the_timeline_draws_both_tiers_and_replay_gives_back_the_decisions(seede
 def test_it_will_not_seed_a_ward_twice(seeded):
     with pytest.raises(history_seed.SeedError, match="already holds a seeded history"):
         history_seed.seed(OPTIONS)
+
+
+def test_the_decisions_export_lists_each_kept_decision_once_in_time_order(seeded, client):
+    client.force_login(get_user_model().objects.get(username=history_seed.NURSE_NAME))
+    response = client.get(reverse("dashboard-decisions-csv"))
+    lines = b"".join(response.streaming_content).decode().splitlines()[1:]
+    exported = [int(line.split(",", 1)[0]) for line in lines]
+    assert exported == list(Decision.objects.order_by("ts", "pk").values_list("pk", flat=True))
