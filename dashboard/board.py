@@ -79,15 +79,25 @@ class Tile:
         return " ".join(f"{at - start:.1f},{(1 - v) * 50:.1f}" for at, v in self.spark)
 
 
-def _latest_decisions():
-    return (
-        Decision.objects.filter(patient=OuterRef("pk"))
-        .order_by("-ts")
-        .annotate(
-            valence=Cast(KT("perception__valence"), FloatField()),
-            call=Cast(KT("appraisal__call"), FloatField()),
+def latest_decisions(patient_ids) -> dict[int, dict]:
+    """Each patient's latest decision (its valence, C for calling, time): one indexed row a
+    patient, a query each. As one correlated subquery, PostgreSQL plans it once for every
+    patient, by the history's time index, and for a patient with no recent decision walks the
+    ward's whole history backwards before it finds none."""
+    latest = {}
+    for pk in patient_ids:
+        row = (
+            Decision.objects.filter(patient_id=pk)
+            .order_by("-ts")
+            .annotate(
+                valence=Cast(KT("perception__valence"), FloatField()),
+                call=Cast(KT("appraisal__call"), FloatField()),
+            )
+            .values("valence", "call", "ts")
+            .first()
         )
-    )
+        latest[pk] = row or {"valence": None, "call": None, "ts": None}
+    return latest
 
 
 def sparklines(patient_ids, now: datetime.datetime) -> dict[int, list[tuple[float, float]]]:
@@ -112,29 +122,28 @@ def sparklines(patient_ids, now: datetime.datetime) -> dict[int, list[tuple[floa
 
 
 def _tiles(patients, open_alerts: dict, now: datetime.datetime) -> list[Tile]:
-    latest = _latest_decisions()
     last_call = Alert.objects.filter(patient=OuterRef("pk")).order_by("-last_call_at")
     online = RobotSession.objects.filter(robot=OuterRef("assigned_robot"), ended_at__isnull=True)
     patients = list(
         patients.select_related("assigned_robot").annotate(
-            valence=Subquery(latest.values("valence")[:1]),
-            call=Subquery(latest.values("call")[:1]),
-            decided_at=Subquery(latest.values("ts")[:1]),
             last_call_at=Subquery(last_call.values("last_call_at")[:1]),
             robot_online=Exists(online),
         )
     )
-    lines = sparklines([p.pk for p in patients], now)
+    ids = [p.pk for p in patients]
+    lines = sparklines(ids, now)
+    latest = latest_decisions(ids)
     tiles = []
     for patient in patients:
-        recent = patient.decided_at is not None and now - patient.decided_at <= STALE_AFTER
+        decision = latest[patient.pk]
+        recent = decision["ts"] is not None and now - decision["ts"] <= STALE_AFTER
         tiles.append(
             Tile(
                 patient=patient,
-                mood=mood_of(patient.valence) if recent else NOT_WATCHED,
-                valence=patient.valence if recent else None,
-                decided_at=patient.decided_at,
-                call=patient.call,
+                mood=mood_of(decision["valence"]) if recent else NOT_WATCHED,
+                valence=decision["valence"] if recent else None,
+                decided_at=decision["ts"],
+                call=decision["call"],
                 alert=open_alerts.get(patient.pk),
                 last_call_at=patient.last_call_at,
                 robot=patient.assigned_robot,
