@@ -169,9 +169,12 @@ def observations_for(patient=None, ward=None, start=None, end=None):
     """The decided observations to replay: every visit with one in [start, end], from the
     visit's beginning (its appraisal state builds up from there) to ``end``."""
     scope = Q(patient=patient) if patient is not None else Q(patient__ward=ward)
-    visits = Visit.objects.filter(
-        scope, observations__ts__gte=start, observations__ts__lte=end
-    ).distinct()
+    # Found once: as a subquery, every chunk of the run would look through the window again.
+    visits = list(
+        Visit.objects.filter(scope, observations__ts__gte=start, observations__ts__lte=end)
+        .distinct()
+        .values_list("pk", flat=True)
+    )
     return (
         Observation.objects.filter(visit__in=visits, status=Observation.Status.DECIDED, ts__lte=end)
         .select_related("decision", "visit__patient")
