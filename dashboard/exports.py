@@ -126,27 +126,35 @@ DECISION_EXPORT_FIELDS = (
 
 
 # A month's decisions are read a slice of time at a time: each query sorts at most a slice's
-# decisions (no index gives a ward's decisions in time order), so the first rows come at once
-# whatever the period's length.
+# decisions (no index gives a ward's decisions in time order), and is bounded by its slice
+# alone (given the period's bounds too, SQLite ranges its index over the whole period), so the
+# first rows come at once whatever the period's length.
 EXPORT_SLICE = datetime.timedelta(minutes=15)
 
 
-def in_time_order(decisions, chunk: int = 2000) -> Iterator:
-    """The decisions in time order (ties by id), one slice of ``EXPORT_SLICE`` a query."""
-    times = decisions.values_list("ts", flat=True)
-    first, last = times.order_by("ts").first(), times.order_by("-ts").first()
-    at = first
+def in_time_order(decisions, start=None, end=None, chunk: int = 2000) -> Iterator:
+    """The decisions in [start, end) (from the first to the last when not given) in time
+    order, ties by id, one slice of ``EXPORT_SLICE`` a query."""
+    bounded = decisions
+    if start is not None:
+        bounded = bounded.filter(ts__gte=start)
+    if end is not None:
+        bounded = bounded.filter(ts__lt=end)
+    times = bounded.values_list("ts", flat=True)
+    at, last = times.order_by("ts").first(), times.order_by("-ts").first()
     while at is not None and at <= last:
-        window = decisions.filter(ts__gte=at, ts__lt=at + EXPORT_SLICE).order_by("ts", "pk")
+        until = at + EXPORT_SLICE if end is None else min(at + EXPORT_SLICE, end)
+        window = decisions.filter(ts__gte=at, ts__lt=until).order_by("ts", "pk")
         yield from window.iterator(chunk_size=chunk)
         at += EXPORT_SLICE
 
 
-def decision_rows(decisions) -> Iterator[str]:
+def decision_rows(decisions, start=None, end=None) -> Iterator[str]:
+    """The decisions' CSV, in time order; over [start, end) when given."""
     rows = decisions.select_related("patient__ward", "robot").only(*DECISION_EXPORT_FIELDS)
 
     def values():
-        for decision in in_time_order(rows):
+        for decision in in_time_order(rows, start, end):
             patient, valence = decision.patient, decision.perception.get("valence")
             yield [
                 decision.pk,

@@ -482,15 +482,21 @@ def _export_filters(request, rows):
     return rows.filter(patient__in=_patients_for_export(request))
 
 
-def _csv_export(request, rows, time_field: str, name: str, lines):
-    """Stream the rows of the period asked for as CSV: it starts at once, whatever its size."""
+def _csv_export(request, rows, time_field: str, name: str, lines, in_slices: bool = False):
+    """Stream the rows of the period asked for as CSV: it starts at once, whatever its size.
+    ``in_slices``: ``lines`` reads the period a slice at a time itself (it is given the
+    period's bounds), so that each query is bounded by its slice alone."""
     try:
         period = reports.parse_period(request.GET, default_days=30)
         rows = _export_filters(request, rows)
     except reports.PeriodError as error:
         return HttpResponse(str(error), status=400, content_type="text/plain; charset=utf-8")
-    rows = rows.filter(**{f"{time_field}__gte": period.start, f"{time_field}__lt": period.end})
-    response = StreamingHttpResponse(lines(rows), content_type="text/csv; charset=utf-8")
+    if in_slices:
+        content = lines(rows, period.start, period.end)
+    else:
+        rows = rows.filter(**{f"{time_field}__gte": period.start, f"{time_field}__lt": period.end})
+        content = lines(rows)
+    response = StreamingHttpResponse(content, content_type="text/csv; charset=utf-8")
     filename = f"rna-{name}-{period.first_day}-to-{period.last_day}.csv"
     response["Content-Disposition"] = f'attachment; filename="{filename}"'
     return response
@@ -498,7 +504,9 @@ def _csv_export(request, rows, time_field: str, name: str, lines):
 
 @requires("robot.view_decision")
 def decisions_csv(request):
-    return _csv_export(request, Decision.objects.all(), "ts", "decisions", decision_rows)
+    return _csv_export(
+        request, Decision.objects.all(), "ts", "decisions", decision_rows, in_slices=True
+    )
 
 
 @requires("robot.view_decision")
