@@ -54,9 +54,11 @@ def _compiled(fcl_text: str) -> CompiledRuleBase:
 
 
 def call_reasons(decision: Decision, fcl_text: str) -> list[dict]:
-    """The rules that fired for calling, strongest first, as the decision step records them."""
+    """The rules that fired for calling, strongest first, each with its conditions and the
+    degree its input met each: from the decision's rule base and memberships (a decision keeps
+    the rules' numbers and strengths; some older ones kept the conditions too)."""
     kept = (decision.reasons or {}).get("call")
-    if kept is not None:
+    if kept is not None and all("when" in reason for reason in kept):
         return kept
     strengths = [r["strength"] for r in sorted(decision.rule_strengths, key=lambda r: r["rule"])]
     return _compiled(fcl_text).reasons(decision.memberships, strengths)["call"]

@@ -189,3 +189,24 @@ def test_the_diff_of_two_versions_names_the_words_that_changed(expert, baseline)
         "label of sound: (default) → speech",
         "words for sound.low: (default) → silent",
     ]
+
+
+def test_a_stored_decision_keeps_each_rule_by_number_and_its_conditions_come_back_whole(visit):
+    from dashboard.reasons import call_reasons
+
+    call = Decision.objects.get(pk=the_call(visit, face="calm", sound=36, head=26).pk)
+    # A frame's record names the rules that fired and how strongly, nothing more...
+    assert call.reasons["call"] and all(
+        set(r) == {"rule", "strength"} for r in call.reasons["call"]
+    )
+    strengths = [r["strength"] for r in call.reasons["call"]]
+    assert strengths == sorted(strengths, reverse=True)
+    # ...and the conditions, with the degree each input met them, follow from its rule base.
+    expanded = call_reasons(call, BASELINE_FILE.read_text())
+    assert [(r["rule"], r["strength"]) for r in expanded] == [
+        (r["rule"], r["strength"]) for r in call.reasons["call"]
+    ]
+    for reason in expanded:
+        for condition in reason["when"]:
+            assert condition["degree"] == call.memberships[condition["variable"]][condition["term"]]
+    assert {c["variable"] for r in expanded for c in r["when"]} >= {"sound", "head"}

@@ -111,14 +111,23 @@ class Outcome:
     def record(self) -> dict:
         """The decision as it is stored: numbers to seven significant digits (a month of a
         ward's decisions is kept), the robot's affect without the appraisal's levels (they are
-        X_EA), the rules' strengths without their text (the rule-base version has it). Live
-        decisions and replay compare these, so they agree to the digit."""
+        X_EA), the rules' strengths without their text (the rule-base version has it), and for
+        each behaviour the rules that fired for it, strongest first, by number and strength:
+        each one's conditions and their degrees follow from the decision's rule-base version and
+        memberships (``CompiledRuleBase.reasons``), so they are not written out again for every
+        frame. Live decisions and replay compare these, so they agree to the digit."""
         return {
             "inputs": compact(self.inputs),
             "perception": compact(self.perception),
             "memberships": compact(self.memberships),
             "rule_strengths": compact(self.rule_strengths),
-            "reasons": compact(self.reasons),
+            "reasons": {
+                behaviour: [
+                    {"rule": reason["rule"], "strength": compact(reason["strength"])}
+                    for reason in fired
+                ]
+                for behaviour, fired in self.reasons.items()
+            },
             "proposals": compact(self.proposals),
             "weights": self.weights,
             "affect": compact({k: v for k, v in self.affect.items() if k != "levels"}),
