@@ -14,6 +14,7 @@ from django.utils import timezone
 
 from robot import events
 from robot.cognition.cognitive_appraisal import Weights, WeightsError
+from robot.precision import CompactJSON
 
 TOKEN_PREFIX = "rna_"
 
@@ -287,15 +288,15 @@ class Observation(models.Model):
         null=True, blank=True, help_text="When the robot sensed it, by the robot's own clock."
     )
     # When ts is not robot_ts: {"robot_ts", "skew_s", "rebased": "ahead"|"behind"|"order"}.
-    clock = models.JSONField(default=dict, blank=True)
+    clock = models.JSONField(encoder=CompactJSON, default=dict, blank=True)
     received_at = models.DateTimeField(auto_now_add=True)
     sound_db = models.FloatField(null=True, blank=True)
     head_pitch = models.FloatField(null=True, blank=True, help_text="Degrees, downwards positive.")
     distance_cm = models.FloatField(null=True, blank=True)
     user_action = models.CharField(max_length=32, blank=True)
     # modality -> {"probabilities": {emotion: p}, "confidence": c, "source": "client"|"server"}
-    emotions = models.JSONField(default=dict, blank=True)
-    environment = models.JSONField(default=dict, blank=True)
+    emotions = models.JSONField(encoder=CompactJSON, default=dict, blank=True)
+    environment = models.JSONField(encoder=CompactJSON, default=dict, blank=True)
     frame = models.FileField(upload_to="frames/%Y/%m/%d/", blank=True)
     frame_kind = models.CharField(max_length=5, blank=True, help_text="face crop or whole frame")
     # A PCM chunk as the robot sent it, kept only until perception has read its level and
@@ -533,29 +534,42 @@ class Decision(models.Model):
     robot = models.ForeignKey(Robot, on_delete=models.PROTECT, related_name="decisions")
     ts = models.DateTimeField()
     decided_at = models.DateTimeField(auto_now_add=True)
-    inputs = models.JSONField(help_text="Fuzzy inputs, and which were missing.")
-    perception = models.JSONField(help_text="Fused emotion distribution, valence and confidence.")
-    memberships = models.JSONField()
-    rule_strengths = models.JSONField()
+    inputs = models.JSONField(
+        encoder=CompactJSON, help_text="Fuzzy inputs, and which were missing."
+    )
+    perception = models.JSONField(
+        encoder=CompactJSON, help_text="Fused emotion distribution, valence and confidence."
+    )
+    memberships = models.JSONField(encoder=CompactJSON)
+    rule_strengths = models.JSONField(encoder=CompactJSON)
     reasons = models.JSONField(
+        encoder=CompactJSON,
         default=dict,
         help_text="For each behaviour, the rules that fired for it, as data (rule, strength, "
         "each condition with its degree).",
     )
-    proposals = models.JSONField(help_text="X_EA, X_FKBS and X_P for each behaviour.")
-    weights = models.JSONField()
-    appraisal = models.JSONField(help_text="C for each behaviour.")
-    affect = models.JSONField(help_text="The robot's own affect from the emotion appraisal.")
-    actions = models.JSONField(help_text="Actions in force: call_nurses, record_data.")
+    proposals = models.JSONField(
+        encoder=CompactJSON, help_text="X_EA, X_FKBS and X_P for each behaviour."
+    )
+    weights = models.JSONField(encoder=CompactJSON)
+    appraisal = models.JSONField(encoder=CompactJSON, help_text="C for each behaviour.")
+    affect = models.JSONField(
+        encoder=CompactJSON, help_text="The robot's own affect from the emotion appraisal."
+    )
+    actions = models.JSONField(
+        encoder=CompactJSON, help_text="Actions in force: call_nurses, record_data."
+    )
     expression = models.CharField(max_length=10)
     call_raised = models.BooleanField(default=False, help_text="This decision started a call.")
-    changes = models.JSONField(default=dict, help_text="Behaviours that started or stopped.")
+    changes = models.JSONField(
+        encoder=CompactJSON, default=dict, help_text="Behaviours that started or stopped."
+    )
     rule_base = models.ForeignKey(RuleBaseVersion, on_delete=models.PROTECT)
     weight_profile = models.ForeignKey(
         WeightProfile, on_delete=models.SET_NULL, null=True, blank=True
     )
     weight_revision = models.PositiveIntegerField(null=True, blank=True)
-    timings_ms = models.JSONField(default=dict)
+    timings_ms = models.JSONField(encoder=CompactJSON, default=dict)
 
     class Meta:
         ordering = ["-ts"]

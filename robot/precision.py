@@ -5,7 +5,18 @@ eighteen characters, seven digits about nine, and nothing RNA measures or decide
 more than four.
 """
 
+import json
+
 SIGNIFICANT_DIGITS = 7
+
+
+class CompactJSON(json.JSONEncoder):
+    """JSON without a space after each ``,`` and ``:``. The embedded default stores a JSON field
+    as text, and a frame's observation and decision hold some two hundred of them: kept whole,
+    the decision row no longer fits three to an SQLite page (PostgreSQL's jsonb ignores it)."""
+
+    item_separator = ","
+    key_separator = ":"
 
 
 def compact(value):

@@ -200,3 +200,21 @@ def test_a_timeline_over_rolled_up_and_raw_history_draws_both_in_order_with_the_
     # The call made in a rolled-up minute is still marked, and its lowest valence kept.
     calling = [p for p in summed if p["call_raised"]]
     assert len(calling) == 1 and calling[0]["valence_min"] < -0.5
+
+
+def test_a_frames_records_are_written_as_compact_json_on_the_embedded_default(visit):
+    from django.db import connection
+
+    if connection.vendor != "sqlite":
+        pytest.skip("PostgreSQL keeps JSON as jsonb, whatever its text")
+    decision = stream(visit, 0, 1, face="distressed")[-1]
+    with connection.cursor() as cursor:
+        cursor.execute(
+            "SELECT d.reasons, d.perception, d.rule_strengths, o.emotions FROM robot_decision d"
+            " JOIN robot_observation o ON o.id = d.observation_id WHERE d.id = %s",
+            [decision.pk],
+        )
+        texts = cursor.fetchone()
+    assert all(", " not in text and ": " not in text for text in texts), texts
+    # Read back, they are the same values.
+    assert Decision.objects.get(pk=decision.pk).reasons == decision.reasons

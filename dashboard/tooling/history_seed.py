@@ -56,6 +56,7 @@ from robot.models import (
     WeightProfile,
 )
 from robot.models import VisitState as VisitMemory
+from robot.precision import CompactJSON
 from robot.tooling.scenarios import CALM, DISTRESSED, FACES, HAPPY, LOOKING_DOWN, Reading
 
 WARD_PREFIX = "History ward"
@@ -286,12 +287,13 @@ class Dumped(str):
 
 
 def dumped(value) -> Dumped:
-    return Dumped(json.dumps(value))
+    # As the observations' and decisions' fields write it.
+    return Dumped(json.dumps(value, cls=CompactJSON))
 
 
 class Table:
     """Rows written straight into one model's table, each column as Django writes it (its
-    ``get_db_prep_save``; JSON as ``json.dumps`` text), with ids taken from the table's own
+    ``get_db_prep_save``; JSON as their ``CompactJSON`` text), with ids taken from the table's own
     sequence: PostgreSQL's COPY, SQLite's executemany. Observations and decisions are most of
     a month's rows; through ``bulk_create`` they would take most of the seeding's time."""
 
