@@ -424,10 +424,11 @@ def test_after_a_redis_restart_robots_and_dashboards_reconnect_and_nothing_recor
     assert alert.calls == counts["calls_raised"] >= 2
 
 
-# Four robots at 5 frames a second of real JPEG frames: two to three times what one perception
-# worker reads on a 2-core machine (measured: 6 to 10 frames a second).
+# Four robots at 8 frames a second of real JPEG frames: three to five times what one perception
+# worker reads on a 2-core machine (measured: 6 to 10 frames a second), and still more than it
+# reads when the robots, simulated in this process, cannot keep their rate on a busy machine.
 OVERLOAD_ROBOTS = 4
-OVERLOAD_FPS = 5
+OVERLOAD_FPS = 8
 
 
 @pytest.mark.slow

@@ -64,6 +64,16 @@ def test_it_rolls_up_each_settled_minute_of_streaming(seeded):
     )
 
 
+def to_twelve_digits(value):
+    if isinstance(value, float):
+        return float(f"{value:.12g}")
+    if isinstance(value, dict):
+        return {key: to_twelve_digits(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [to_twelve_digits(item) for item in value]
+    return value
+
+
 def test_its_rollups_are_the_ones_the_history_makes_from_the_frames(seeded):
     report, now = seeded
     rolled = HistoryMark.objects.get(name="rolled_up").at
@@ -71,7 +81,10 @@ def test_its_rollups_are_the_ones_the_history_makes_from_the_frames(seeded):
     fields = ["minute", "frames", "moods", "valence_mean", "readings", "call_max", "calls"]
     seeded_rows = list(MinuteRollup.objects.filter(minute__gte=start).values_list(*fields))
     history.roll_up_minutes(start, rolled)
-    assert list(MinuteRollup.objects.filter(minute__gte=start).values_list(*fields)) == seeded_rows
+    # The same to twelve digits: PostgreSQL's jsonb gives a frame's emotions back in another key
+    # order, so their sums may round differently in the last bit.
+    rolled_rows = list(MinuteRollup.objects.filter(minute__gte=start).values_list(*fields))
+    assert to_twelve_digits(rolled_rows) == to_twelve_digits(seeded_rows)
     assert history.keep_history(now) == {"minutes_rolled_up": 0, "raw_removed": 0}
 
 
