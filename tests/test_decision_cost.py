@@ -11,16 +11,16 @@ from django.test.utils import CaptureQueriesContext
 from robot import claim, events, pipeline, revision
 from robot.knowledge.facts import facts_for
 from robot.models import Decision, KnowledgeFact, KnowledgeRevision, Observation, WeightProfile
+from robot.tooling.bench_decision import reads_and_writes
 from tests.cognition import observe, stream
 
 # Each test commits (the worker's view of the knowledge base is what was committed).
 pytestmark = [pytest.mark.django_db(transaction=True), pytest.mark.embedded]
 
 # Read the round's turn and frame, the revision, the observation's own state; write the
-# decision, the observation, the episode and the visit's memory. The transaction's own
-# statements (BEGIN, savepoints, COMMIT) come beside them, as many on every backend's turn.
+# decision, the observation, the episode and the visit's memory (beside the transaction's own
+# statements, which are not counted).
 MOST_QUERIES_PER_DECISION = 9
-TRANSACTION_CONTROL = ("BEGIN", "COMMIT", "SAVEPOINT", "RELEASE SAVEPOINT", "ROLLBACK")
 
 
 def queries_to_decide(visit, seconds: float) -> list[str]:
@@ -28,8 +28,7 @@ def queries_to_decide(visit, seconds: float) -> list[str]:
     with CaptureQueriesContext(connection) as asked:
         decision, waiting = pipeline.run(observation.pk)
     assert decision is not None and not waiting
-    asked_sql = [query["sql"] for query in asked.captured_queries]
-    return [sql for sql in asked_sql if not sql.upper().startswith(TRANSACTION_CONTROL)]
+    return reads_and_writes([query["sql"] for query in asked.captured_queries])
 
 
 def test_a_decision_asks_the_same_few_questions_after_a_long_history(visit):

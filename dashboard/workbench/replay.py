@@ -84,14 +84,8 @@ class Recorded:
         )
 
     def percept(self) -> Percept:
-        return Percept(
-            ts=self.ts.timestamp(),
-            emotions=self.emotions,
-            sound_db=self.sound_db,
-            head_pitch=self.head_pitch,
-            user_action=self.user_action,
-            environment=self.environment,
-        )
+        # It carries what a stored observation does, by the same names.
+        return Percept.of(self)
 
 
 FIELDS = (

@@ -23,6 +23,7 @@ from django.utils import timezone
 from robot import pipeline
 from robot.knowledge.rule_bases import ensure_baseline
 from robot.models import Decision, Observation, Patient, Robot, Visit, VisitState, Ward
+from robot.tooling import bench_pipeline
 
 BENCH_WARD = "Decision benchmark ward"
 FPS = 5.0
@@ -30,6 +31,14 @@ BATCH = 2_000
 # Most a decision's time may grow with history (the issue's target).
 MOST_GROWTH = 0.10
 TRANSACTION_CONTROL = ("BEGIN", "COMMIT", "SAVEPOINT", "RELEASE SAVEPOINT", "ROLLBACK")
+
+
+def reads_and_writes(statements: list[str]) -> list[str]:
+    """The statements that read or write, without the transaction's own (BEGIN, savepoints,
+    COMMIT), which come beside them on every backend's turn in their own number."""
+    return [sql for sql in statements if not sql.upper().startswith(TRANSACTION_CONTROL)]
+
+
 # A calm patient, with the face estimate the robot's client read (no frame to read).
 EMOTIONS = {
     "face": {
@@ -123,7 +132,7 @@ class GrowingVisit:
             raise BenchError(f"frame {observation.pk} was not decided")
         queries = [q["sql"] for q in asked.captured_queries]
         connection.queries_log.clear()  # kept by Django across captures, and bounded
-        return elapsed, sum(not sql.upper().startswith(TRANSACTION_CONTROL) for sql in queries)
+        return elapsed, len(reads_and_writes(queries))
 
     def add_earlier(self, count: int, progress=None) -> float:
         """Write ``count`` more decided frames into the visit, copies of its last decision at
@@ -206,7 +215,7 @@ def fresh_postgresql_database(url: str) -> None:
     connection.close()
     with psycopg.connect(server, autocommit=True) as admin:
         admin.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
-        admin.execute(f'CREATE DATABASE "{name}"')
+    bench_pipeline.create_postgresql_database(url)
 
 
 def run(earlier: int, sample: int, warmup: int, say=print) -> dict:
